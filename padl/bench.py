@@ -1,0 +1,71 @@
+"""Throughput measurements shared by `padl bench` and `benchmarks/`."""
+
+from __future__ import annotations
+
+import time
+
+import torch
+from tqdm import tqdm
+
+from padl.env.actions import action_to_pd_targets
+from padl.env.humanoid_env import HumanoidEnv
+from padl.sim import SimConfig, make_simulator
+
+
+def bench_sim(num_envs: int, seconds: float, threads: int = 0, seed: int = 0, block_steps: int = 30) -> dict:
+    """Control samples per second of the bare physics and of the full environment step,
+    on the same states.
+
+    env: `HumanoidEnv.step_pd_targets` = PD targets in, substeps, state read-out as
+    torch tensors, fall detection, resets of fallen environments, observations out.
+    physics: the same substeps alone (`Simulator.step_physics_only`), replayed from
+    the very states and targets the environment steps started from.
+
+    The two alternate in blocks of `block_steps` control steps until each has run for
+    `seconds`, so machine noise hits them alike. Actions are drawn ahead of time from
+    N(0, 0.5^2) and converted to PD targets; only the steps themselves are timed.
+    """
+    sim = make_simulator(SimConfig(num_envs=num_envs, threads=threads, seed=seed))
+    try:
+        env = HumanoidEnv(sim)
+        gen = torch.Generator().manual_seed(seed)
+        actions = 0.5 * torch.randn(32, num_envs, env.action_size, generator=gen)
+        targets = [action_to_pd_targets(a, env.actions) for a in actions]
+        env.reset()
+        env.step_pd_targets(targets[0])  # warm-up: first-call allocations
+        times = {"env": 0.0, "physics": 0.0}
+        steps = {"env": 0, "physics": 0}
+        k = 0
+        fmt = "{l_bar}{bar}| {n:.1f}/{total:.0f} s"
+        with tqdm(total=2 * seconds, desc="bench sim", unit="s", leave=False, bar_format=fmt) as bar:
+            while min(times.values()) < seconds:
+                block = []
+                for _ in range(block_steps):
+                    target = targets[k % len(targets)]
+                    k += 1
+                    block.append((sim.save_physics_state(), target))
+                    t0 = time.perf_counter()
+                    env.step_pd_targets(target)
+                    times["env"] += time.perf_counter() - t0
+                resume = sim.save_physics_state()
+                for saved, target in block:
+                    sim.restore_physics_state(saved)
+                    t0 = time.perf_counter()
+                    sim.step_physics_only(target)
+                    times["physics"] += time.perf_counter() - t0
+                sim.restore_physics_state(resume)
+                steps["env"] += block_steps
+                steps["physics"] += block_steps
+                bar.update(min(sum(times.values()), 2 * seconds) - bar.n)
+        physics = steps["physics"] * num_envs / times["physics"]
+        envs = steps["env"] * num_envs / times["env"]
+        return {
+            "num_envs": num_envs,
+            "threads": sim.threads,
+            "substeps": sim.substeps,
+            "physics_samples_per_s": round(physics, 1),
+            "env_samples_per_s": round(envs, 1),
+            "ratio": round(envs / physics, 4),
+        }
+    finally:
+        sim.close()

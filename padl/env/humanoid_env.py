@@ -1,0 +1,90 @@
+"""Vectorised humanoid environment on `padl.sim`: actions in, observations out.
+
+This is the foundation version: it resets environments to the standing pose
+and ends an episode when the character falls. Tasks, skill latents and
+reference-state initialisation build on it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from padl.character.layout import QPOS_SIZE, default_qpos
+from padl.env.actions import action_to_pd_targets, make_action_mapping
+from padl.env.observations import observation_indices, observation_size, observe_state
+from padl.sim.base import Simulator, SimState
+
+
+@dataclass
+class EnvConfig:
+    fall_height: float = 0.3  # pelvis below this (m) counts as a fall
+    fall_on_contact: bool = True  # any body other than the feet touching the floor is a fall
+    standing_height: float = 0.89
+
+
+@dataclass
+class StepResult:
+    obs: Tensor  # (N, 140) observation after the step (after resets for fallen envs)
+    fallen: Tensor  # (N,) bool, environments that fell this step and were reset
+    state: SimState  # simulator state before the resets
+
+
+def compute_fallen(
+    root_height: Tensor, body_contact: Tensor, non_foot_mask: Tensor, fall_height: float, on_contact: bool
+) -> Tensor:
+    """(N,), (N,B) bool, (B,) bool -> (N,) bool: pelvis too low or a non-foot body on the floor."""
+    fallen = root_height < fall_height
+    if on_contact:
+        fallen = fallen | (body_contact & non_foot_mask).any(dim=-1)
+    return fallen
+
+
+class HumanoidEnv:
+    def __init__(self, sim: Simulator, config: EnvConfig | None = None):
+        self.sim = sim
+        self.config = config or EnvConfig()
+        self.num_envs = sim.num_envs
+        self.actions = make_action_mapping(sim.layout)
+        self.obs_indices = observation_indices(sim.layout)
+        self.obs_size = observation_size(self.obs_indices, sim.layout.num_dofs)
+        self.action_size = self.actions.size
+        mask = torch.ones(len(sim.layout.body_names), dtype=torch.bool)
+        mask[torch.as_tensor(sim.layout.foot_bodies)] = False
+        self._non_foot = mask
+        self._standing = torch.as_tensor(default_qpos(self.config.standing_height), dtype=torch.float64)
+
+    def reset(self, env_ids: Tensor | None = None) -> Tensor:
+        """Put environments (default: all) back to the standing pose; returns all observations."""
+        if env_ids is None:
+            env_ids = torch.arange(self.num_envs)
+        self._reset_standing(env_ids)
+        return observe_state(self.sim.get_state(), self.obs_indices)
+
+    def _reset_standing(self, env_ids: Tensor) -> None:
+        m = env_ids.numel()
+        self.sim.reset(
+            env_ids, self._standing.expand(m, QPOS_SIZE), torch.zeros(m, QPOS_SIZE - 1, dtype=torch.float64)
+        )
+
+    @torch.no_grad()
+    def step(self, actions: Tensor) -> StepResult:
+        """Policy actions (N, 31) -> one control step; see `step_pd_targets`."""
+        return self.step_pd_targets(action_to_pd_targets(actions, self.actions))
+
+    @torch.no_grad()
+    def step_pd_targets(self, pd_targets: Tensor) -> StepResult:
+        """PD targets (N, 31) in, state and observations out; fallen environments restart standing."""
+        self.sim.step(pd_targets)
+        state = self.sim.get_state()
+        fallen = compute_fallen(
+            state.root_pos[:, 2], state.body_contact, self._non_foot,
+            self.config.fall_height, self.config.fall_on_contact,
+        )
+        after = state
+        if fallen.any():
+            self._reset_standing(fallen.nonzero()[:, 0])
+            after = self.sim.get_state()
+        return StepResult(obs=observe_state(after, self.obs_indices), fallen=fallen, state=state)

@@ -1,0 +1,150 @@
+"""Simulator interface shared by every physics backend.
+
+A simulator holds N independent environments of one scene. The public template
+methods (`reset`, `step`, `get_state`) validate their inputs and call a few
+protected hooks that each backend implements; nothing above `padl.sim` touches
+backend objects.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from padl.character.layout import QPOS_SIZE, CharacterLayout
+from padl.errors import PadlError
+
+
+@dataclass
+class SimConfig:
+    """Backend choice and stepping. Physics runs at the MJCF timestep (1/120 s);
+    one control step is `substeps` physics steps (4 -> 30 Hz)."""
+
+    backend: str = "mujoco_cpu"
+    num_envs: int = 64
+    substeps: int = 4
+    threads: int = 0  # 0: one per CPU core
+    seed: int = 0
+
+
+@dataclass
+class SimState:
+    """State of every environment, float32 torch tensors, world frame, quaternions (w, x, y, z).
+
+    N environments, B = 17 bodies, K target objects:
+    root_pos (N,3) root_quat (N,4) root_lin_vel (N,3) root_ang_vel (N,3);
+    dof_pos (N,31) dof_vel (N,31) hinge angles (rad) and rates (rad/s);
+    body_pos (N,B,3) body_quat (N,B,4); body_contact (N,B) bool, touching the floor;
+    object_pos (N,K,3) object_quat (N,K,4) object_lin_vel (N,K,3) object_ang_vel (N,K,3).
+    """
+
+    root_pos: Tensor
+    root_quat: Tensor
+    root_lin_vel: Tensor
+    root_ang_vel: Tensor
+    dof_pos: Tensor
+    dof_vel: Tensor
+    body_pos: Tensor
+    body_quat: Tensor
+    body_contact: Tensor
+    object_pos: Tensor
+    object_quat: Tensor
+    object_lin_vel: Tensor
+    object_ang_vel: Tensor
+
+    def character_qpos(self) -> Tensor:
+        """(N, 38): root position, root quaternion, 31 hinge angles."""
+        return torch.cat((self.root_pos, self.root_quat, self.dof_pos), dim=-1)
+
+
+class Simulator(ABC):
+    """N environments of one scene stepped together."""
+
+    layout: CharacterLayout
+    num_envs: int
+    num_objects: int
+    object_names: tuple[str, ...]
+    substeps: int
+    control_dt: float
+
+    def reset(
+        self,
+        env_ids: Tensor,
+        qpos: Tensor,
+        qvel: Tensor,
+        object_qpos: Tensor | None = None,
+        object_qvel: Tensor | None = None,
+    ) -> None:
+        """Set the character state (qpos (M,38), qvel (M,37)) of environments `env_ids` (M,).
+        Objects go to `object_qpos` (M,K,7) / `object_qvel` (M,K,6) or, if None, to
+        their scene placement at rest."""
+        env_ids = torch.as_tensor(env_ids, dtype=torch.long).reshape(-1)
+        m = env_ids.numel()
+        if m == 0:
+            return
+        lo, hi = env_ids.aminmax()
+        if lo < 0 or hi >= self.num_envs:
+            raise PadlError(f"env ids must lie in [0, {self.num_envs})")
+        _check_shape("qpos", qpos, (m, QPOS_SIZE))
+        _check_shape("qvel", qvel, (m, QPOS_SIZE - 1))
+        if object_qpos is not None:
+            _check_shape("object_qpos", object_qpos, (m, self.num_objects, 7))
+        if object_qvel is not None:
+            _check_shape("object_qvel", object_qvel, (m, self.num_objects, 6))
+        self._reset_envs(env_ids, qpos, qvel, object_qpos, object_qvel)
+
+    def step(self, pd_targets: Tensor) -> None:
+        """Advance every environment by one control step towards PD targets (N, 31) in radians."""
+        _check_shape("pd_targets", pd_targets, (self.num_envs, self.layout.num_dofs))
+        if not torch.isfinite(pd_targets).all():
+            raise PadlError("pd_targets contain NaN or inf")
+        self._step(pd_targets)
+
+    def get_state(self) -> SimState:
+        return self._read_state()
+
+    def step_physics_only(self, pd_targets: Tensor) -> None:
+        """Only the substeps towards PD targets (N, 31): no validation, no state read-out
+        (the reference that throughput benchmarks compare the environment step to)."""
+        self._step_physics_only(pd_targets)
+
+    @abstractmethod
+    def save_physics_state(self) -> object:
+        """An opaque copy of every environment's physics state (for replays and benchmarks;
+        derived read-outs such as contact flags are not part of it)."""
+
+    @abstractmethod
+    def restore_physics_state(self, saved: object) -> None:
+        """Return every environment to a state from `save_physics_state`."""
+
+    def close(self) -> None:
+        """Release threads and native resources."""
+
+    def __enter__(self) -> "Simulator":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @abstractmethod
+    def _reset_envs(
+        self, env_ids: Tensor, qpos: Tensor, qvel: Tensor,
+        object_qpos: Tensor | None, object_qvel: Tensor | None,
+    ) -> None: ...
+
+    @abstractmethod
+    def _step(self, pd_targets: Tensor) -> None: ...
+
+    @abstractmethod
+    def _read_state(self) -> SimState: ...
+
+    @abstractmethod
+    def _step_physics_only(self, pd_targets: Tensor) -> None: ...
+
+
+def _check_shape(name: str, t: Tensor, shape: tuple[int, ...]) -> None:
+    if tuple(t.shape) != shape:
+        raise PadlError(f"{name} must have shape {shape}, got {tuple(t.shape)}")

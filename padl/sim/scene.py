@@ -1,0 +1,101 @@
+"""The scene: the character's model plus free-standing coloured target blocks.
+
+Blocks are added programmatically with MjSpec so every environment of a
+simulator shares one compiled model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from padl.character.layout import mjcf_path
+from padl.errors import PadlError
+
+BLOCK_COLOURS: dict[str, tuple[float, float, float]] = {
+    "red": (0.85, 0.12, 0.10),
+    "green": (0.15, 0.65, 0.20),
+    "blue": (0.12, 0.30, 0.90),
+    "orange": (1.00, 0.55, 0.05),
+    "purple": (0.55, 0.20, 0.75),
+}
+
+
+@dataclass
+class BlockConfig:
+    """One target block. `position` is the (x, y) of its centre on the floor, metres."""
+
+    colour: str
+    position: tuple[float, float] = (2.0, 0.0)
+    size: tuple[float, float, float] = (0.4, 0.4, 1.0)  # full extents, metres
+    mass: float = 5.0  # kg: light enough for the character to topple
+
+
+@dataclass
+class SceneConfig:
+    """Floor, character and blocks. `weld_root` pins the pelvis to the world (tests, debugging)."""
+
+    blocks: list[BlockConfig] = field(default_factory=list)
+    weld_root: bool = False
+
+
+def ring_layout(colours: list[str], radius: float = 3.0, start_angle: float = 0.0) -> list[BlockConfig]:
+    """Blocks evenly spaced on a circle around the origin."""
+    angles = start_angle + 2.0 * np.pi * np.arange(len(colours)) / max(len(colours), 1)
+    return [
+        BlockConfig(c, (float(radius * np.cos(a)), float(radius * np.sin(a))))
+        for c, a in zip(colours, angles)
+    ]
+
+
+def random_layout(
+    colours: list[str], rng: np.random.Generator, min_radius: float = 2.0, max_radius: float = 6.0,
+    min_gap: float = 1.0,
+) -> list[BlockConfig]:
+    """Blocks at random places in an annulus around the origin, at least `min_gap` apart."""
+    placed: list[np.ndarray] = []
+    for _ in colours:
+        for _attempt in range(1000):
+            r = rng.uniform(min_radius, max_radius)
+            a = rng.uniform(-np.pi, np.pi)
+            p = np.array([r * np.cos(a), r * np.sin(a)])
+            if all(np.linalg.norm(p - q) >= min_gap for q in placed):
+                break
+        placed.append(p)
+    return [BlockConfig(c, (float(p[0]), float(p[1]))) for c, p in zip(colours, placed)]
+
+
+def block_body_name(colour: str) -> str:
+    return f"block_{colour}"
+
+
+def build_scene_model(scene: SceneConfig) -> mujoco.MjModel:
+    """Compile the character MJCF plus the scene's blocks into one model."""
+    spec = mujoco.MjSpec.from_file(str(mjcf_path()))
+    seen: set[str] = set()
+    for block in scene.blocks:
+        if block.colour not in BLOCK_COLOURS:
+            raise PadlError(f"unknown block colour {block.colour!r} (known: {', '.join(BLOCK_COLOURS)})")
+        if block.colour in seen:
+            raise PadlError(f"two blocks share the colour {block.colour!r}")
+        if min(block.size) <= 0 or block.mass <= 0:
+            raise PadlError(f"block {block.colour!r} needs a positive size and mass")
+        seen.add(block.colour)
+        half = [0.5 * s for s in block.size]
+        body = spec.worldbody.add_body(
+            name=block_body_name(block.colour), pos=[block.position[0], block.position[1], half[2]]
+        )
+        body.add_freejoint(name=block_body_name(block.colour))
+        body.add_geom(
+            name=block_body_name(block.colour),
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=half,
+            rgba=[*BLOCK_COLOURS[block.colour], 1.0],
+            mass=block.mass,
+            friction=[0.8, 0.005, 0.0001],
+        )
+    if scene.weld_root:
+        spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name1="pelvis", objtype=mujoco.mjtObj.mjOBJ_BODY)
+    return spec.compile()

@@ -1,0 +1,26 @@
+import os
+
+import numpy as np
+import pytest
+import torch
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+torch.set_num_threads(1)
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(1234)
+
+
+def random_character_qpos(rng: np.random.Generator, n: int, model) -> np.ndarray:
+    """n random character poses inside the joint limits, root anywhere, any orientation."""
+    from padl.character.layout import QPOS_SIZE
+
+    q = np.zeros((n, QPOS_SIZE))
+    q[:, :3] = rng.normal(size=(n, 3))
+    quat = rng.normal(size=(n, 4))
+    q[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    ranges = model.jnt_range[1 : 1 + QPOS_SIZE - 7]
+    q[:, 7:] = rng.uniform(ranges[:, 0], ranges[:, 1], size=(n, QPOS_SIZE - 7))
+    return q

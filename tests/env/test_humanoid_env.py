@@ -1,0 +1,34 @@
+import torch
+
+from padl.env.humanoid_env import HumanoidEnv, compute_fallen
+from padl.sim import SimConfig, make_simulator
+
+
+def test_compute_fallen_by_hand():
+    height = torch.tensor([0.9, 0.2, 0.9, 0.9])
+    contact = torch.zeros(4, 3, dtype=torch.bool)
+    contact[2, 0] = True  # a foot
+    contact[3, 2] = True  # the head
+    non_foot = torch.tensor([False, True, True])
+    assert compute_fallen(height, contact, non_foot, 0.3, True).tolist() == [False, True, False, True]
+    assert compute_fallen(height, contact, non_foot, 0.3, False).tolist() == [False, True, False, False]
+
+
+def test_env_steps_and_resets_fallen_characters():
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        env = HumanoidEnv(sim)
+        obs = env.reset()
+        assert obs.shape == (4, env.obs_size) == (4, 140)
+        g = torch.Generator().manual_seed(0)
+        falls = 0
+        for _ in range(90):
+            result = env.step(torch.randn(4, env.action_size, generator=g))
+            assert torch.isfinite(result.obs).all()
+            if result.fallen.any():
+                falls += int(result.fallen.sum())
+                # fallen environments start again standing: the observation says so
+                assert torch.allclose(result.obs[result.fallen, 0], torch.tensor(0.89))
+                assert (result.state.root_pos[result.fallen, 2] < 0.3).any() or result.state.body_contact[
+                    result.fallen
+                ][:, env._non_foot].any()
+        assert falls > 0  # strong random actions topple the character

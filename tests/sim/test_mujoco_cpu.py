@@ -1,0 +1,191 @@
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from padl.character.layout import QPOS_SIZE, default_qpos
+from padl.errors import PadlError
+from padl.sim import BlockConfig, SceneConfig, SimConfig, make_simulator
+from padl.sim.scene import build_scene_model, ring_layout
+
+
+def _standing(n, height=0.89):
+    return torch.as_tensor(default_qpos(height)).expand(n, QPOS_SIZE).clone(), torch.zeros(n, QPOS_SIZE - 1, dtype=torch.float64)
+
+
+def test_welded_root_holds_default_pose_for_two_seconds():
+    with make_simulator(SimConfig(num_envs=2), SceneConfig(weld_root=True)) as sim:
+        targets = torch.zeros(2, 31)
+        worst = 0.0
+        for _ in range(round(2.0 / sim.control_dt)):
+            sim.step(targets)
+            worst = max(worst, sim.get_state().dof_pos.abs().max().item())
+        assert worst < 0.05
+
+
+def test_free_character_stands_under_pd():
+    with make_simulator(SimConfig(num_envs=1)) as sim:
+        for _ in range(60):
+            sim.step(torch.zeros(1, 31))
+        st = sim.get_state()
+        assert 0.8 < st.root_pos[0, 2] < 0.95
+        contact = dict(zip(sim.layout.body_names, st.body_contact[0].tolist()))
+        assert contact["right_foot"] and contact["left_foot"]
+        assert sum(contact.values()) == 2
+
+
+def test_pd_tracks_a_bent_elbow():
+    with make_simulator(SimConfig(num_envs=1), SceneConfig(weld_root=True)) as sim:
+        elbow = sim.layout.hinge_names.index("right_elbow")
+        targets = torch.zeros(1, 31)
+        targets[0, elbow] = -1.2
+        for _ in range(60):
+            sim.step(targets)
+        assert abs(sim.get_state().dof_pos[0, elbow].item() + 1.2) < 0.05
+
+
+def _run(sim, steps, seed):
+    g = torch.Generator().manual_seed(seed)
+    out = []
+    for _ in range(steps):
+        sim.step(0.3 * torch.randn(sim.num_envs, 31, generator=g))
+        st = sim.get_state()
+        out.append(torch.cat((st.root_pos, st.root_quat, st.dof_pos, st.dof_vel, st.body_pos.flatten(1)), dim=1))
+    return torch.stack(out)
+
+
+def test_step_is_deterministic_across_instances_and_thread_counts():
+    with make_simulator(SimConfig(num_envs=4, threads=1)) as a, make_simulator(SimConfig(num_envs=4, threads=2)) as b:
+        ra, rb = _run(a, 40, seed=3), _run(b, 40, seed=3)
+    assert torch.equal(ra, rb)
+    assert ra[-1, :, 7:38].abs().max() > 0.05  # the random targets really moved the joints
+
+
+def test_reset_restarts_an_environment_exactly():
+    with make_simulator(SimConfig(num_envs=3)) as sim:
+        first = _run(sim, 20, seed=5)
+        qpos, qvel = _standing(3)
+        sim.reset(torch.arange(3), qpos, qvel)
+        again = _run(sim, 20, seed=5)
+    assert torch.equal(first, again)
+
+
+def test_reset_sets_requested_state():
+    with make_simulator(SimConfig(num_envs=2)) as sim:
+        qpos, qvel = _standing(1, height=1.2)
+        qpos[0, 0:2] = torch.tensor([3.0, -2.0])
+        qpos[0, 3:7] = torch.tensor([math.cos(0.5), 0, 0, math.sin(0.5)], dtype=torch.float64)
+        qvel[0, 0] = 1.5
+        sim.reset(torch.tensor([1]), qpos, qvel)
+        st = sim.get_state()
+        assert torch.allclose(st.root_pos[1], torch.tensor([3.0, -2.0, 1.2]))
+        assert torch.allclose(st.root_lin_vel[1], torch.tensor([1.5, 0, 0]))
+        assert torch.allclose(st.body_pos[1, 0], st.root_pos[1])
+        assert torch.allclose(st.root_pos[0], torch.tensor([0.0, 0.0, 0.89]))
+        assert torch.allclose(st.character_qpos()[1].double(), qpos[0], atol=1e-6)
+
+
+def test_contact_flags_for_a_lying_character():
+    import mujoco
+
+    with make_simulator(SimConfig(num_envs=1)) as sim:
+        qpos, qvel = _standing(1, height=0.15)
+        # lying on the back (pitch -90 degrees about y), dropped a few cm, left to settle
+        qpos[0, 3:7] = torch.tensor([math.cos(-math.pi / 4), 0, math.sin(-math.pi / 4), 0], dtype=torch.float64)
+        sim.reset(torch.tensor([0]), qpos, qvel)
+        for _ in range(30):
+            sim.step(torch.zeros(1, 31))
+        flags = dict(zip(sim.layout.body_names, sim.get_state().body_contact[0].tolist()))
+        # the same bodies, found independently from MuJoCo's contact list at the final state
+        m = sim.model
+        d = mujoco.MjData(m)
+        d.qpos[:] = sim.full_qpos(0)
+        mujoco.mj_forward(m, d)
+        floor = m.geom("floor").id
+        touching = set()
+        for c in d.contact[: d.ncon]:
+            if floor in (c.geom1, c.geom2):
+                other = c.geom2 if c.geom1 == floor else c.geom1
+                touching.add(m.body(m.geom_bodyid[other]).name)
+    assert {b for b, on in flags.items() if on} == touching
+    assert touching - {"right_foot", "left_foot"}  # something other than the feet is down
+    assert flags["shield"]
+
+
+def test_world_angular_velocity():
+    with make_simulator(SimConfig(num_envs=1)) as sim:
+        qpos, qvel = _standing(1, height=2.0)
+        # yawed by 90 degrees, spinning about the world z axis
+        qpos[0, 3:7] = torch.tensor([math.cos(math.pi / 4), 0, 0, math.sin(math.pi / 4)], dtype=torch.float64)
+        qvel[0, 5] = 2.0  # body-frame z = world z here
+        qvel[0, 3] = 1.0  # body x = world y after the yaw
+        sim.reset(torch.tensor([0]), qpos, qvel)
+        w = sim.get_state().root_ang_vel[0]
+        assert torch.allclose(w, torch.tensor([0.0, 1.0, 2.0]), atol=1e-6)
+
+
+def test_blocks_are_in_the_state_and_can_be_toppled():
+    blocks = [BlockConfig("red", (1.5, 0.0)), BlockConfig("blue", (-2.0, 1.0))]
+    with make_simulator(SimConfig(num_envs=2), SceneConfig(blocks=blocks)) as sim:
+        assert sim.object_names == ("red", "blue")
+        st = sim.get_state()
+        assert st.object_pos.shape == (2, 2, 3)
+        assert torch.allclose(st.object_pos[0, 0], torch.tensor([1.5, 0.0, 0.5]))
+        assert torch.allclose(st.object_quat[0, 1], torch.tensor([1.0, 0, 0, 0]))
+        # push the red block in env 1 at its top: it should tip over within two seconds
+        oq = torch.zeros(1, 2, 7, dtype=torch.float64)
+        oq[0, :, 3] = 1
+        oq[0, 0, :3] = torch.tensor([1.5, 0.0, 0.5])
+        oq[0, 1, :3] = torch.tensor([-2.0, 1.0, 0.5])
+        ov = torch.zeros(1, 2, 6, dtype=torch.float64)
+        # tipping about its leading bottom edge at 4 rad/s: v = w x (com - edge)
+        ov[0, 0, :3] = torch.tensor([2.0, 0.0, 0.8])
+        ov[0, 0, 4] = 4.0
+        qpos, qvel = _standing(1)
+        sim.reset(torch.tensor([1]), qpos, qvel, oq, ov)
+        for _ in range(60):
+            sim.step(torch.zeros(2, 31))
+        st = sim.get_state()
+        from padl.character.rotations import quat_rotate
+
+        up = quat_rotate(st.object_quat[:, 0], torch.tensor([0.0, 0, 1]).expand(2, 3))
+        assert up[0, 2] > 0.99  # untouched block stays upright
+        assert up[1, 2] < 0.3  # pushed block toppled
+
+
+def test_scene_rejects_bad_blocks():
+    with pytest.raises(PadlError, match="unknown block colour"):
+        build_scene_model(SceneConfig(blocks=[BlockConfig("chartreuse")]))
+    with pytest.raises(PadlError, match="share the colour"):
+        build_scene_model(SceneConfig(blocks=[BlockConfig("red"), BlockConfig("red", (5, 5))]))
+    assert len(ring_layout(["red", "green", "blue"])) == 3
+
+
+def test_inputs_are_validated():
+    with make_simulator(SimConfig(num_envs=2)) as sim:
+        with pytest.raises(PadlError, match="pd_targets must have shape"):
+            sim.step(torch.zeros(3, 31))
+        with pytest.raises(PadlError, match="NaN"):
+            sim.step(torch.full((2, 31), float("nan")))
+        qpos, qvel = _standing(1)
+        with pytest.raises(PadlError, match="env ids"):
+            sim.reset(torch.tensor([2]), qpos, qvel)
+        with pytest.raises(PadlError, match="qvel must have shape"):
+            sim.reset(torch.tensor([0]), qpos, qvel[:, :10])
+
+
+def test_unknown_backend():
+    with pytest.raises(PadlError, match="unknown simulator backend"):
+        make_simulator(SimConfig(backend="bullet"))
+
+
+def test_save_and_restore_physics_state():
+    with make_simulator(SimConfig(num_envs=2)) as sim:
+        _run(sim, 5, seed=1)
+        saved = sim.save_physics_state()
+        a = _run(sim, 10, seed=2)
+        sim.restore_physics_state(saved)
+        b = _run(sim, 10, seed=2)
+    assert torch.equal(a, b)
+    assert isinstance(saved, np.ndarray)
