@@ -137,10 +137,13 @@ def quat_to_tan_norm(q: Tensor) -> Tensor:
 def xyz_hinges_to_tan_norm(angles: Tensor) -> Tensor:
     """Tangent and normal of R = Rx(a) Ry(b) Rz(c) straight from the angles
     (same as quat_to_tan_norm(xyz_hinges_to_quat(angles)), fewer operations). (..., 3) -> (..., 6)."""
-    s = torch.sin(angles)
-    c = torch.cos(angles)
-    sa, sb, sc = s.unbind(-1)
-    ca, cb, cc = c.unbind(-1)
+    return xyz_tan_norm_from_sin_cos(torch.sin(angles), torch.cos(angles))
+
+
+def xyz_tan_norm_from_sin_cos(sin: Tensor, cos: Tensor) -> Tensor:
+    """`xyz_hinges_to_tan_norm` from the angles' sines and cosines. (..., 3), (..., 3) -> (..., 6)."""
+    sa, sb, sc = sin.unbind(-1)
+    ca, cb, cc = cos.unbind(-1)
     return torch.stack(
         (cb * cc, ca * sc + sa * sb * cc, sa * sc - ca * sb * cc, sb, -sa * cb, ca * cb), dim=-1
     )
@@ -148,10 +151,12 @@ def xyz_hinges_to_tan_norm(angles: Tensor) -> Tensor:
 
 def y_hinge_to_tan_norm(angle: Tensor) -> Tensor:
     """Tangent and normal of a rotation about y. (...) -> (..., 6)."""
-    s = torch.sin(angle)
-    c = torch.cos(angle)
-    zero = torch.zeros_like(angle)
-    return torch.stack((c, zero, -s, s, zero, c), dim=-1)
+    return y_tan_norm_from_sin_cos(torch.sin(angle), torch.cos(angle))
+
+
+def y_tan_norm_from_sin_cos(sin: Tensor, cos: Tensor) -> Tensor:
+    zero = torch.zeros_like(sin)
+    return torch.stack((cos, zero, -sin, sin, zero, cos), dim=-1)
 
 
 def rotate_about_z(v: Tensor, cos: Tensor, sin: Tensor) -> Tensor:

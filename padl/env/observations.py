@@ -27,8 +27,8 @@ from padl.character.rotations import (
     quat_rotate,
     quat_to_tan_norm,
     rotate_about_z,
-    xyz_hinges_to_tan_norm,
-    y_hinge_to_tan_norm,
+    xyz_tan_norm_from_sin_cos,
+    y_tan_norm_from_sin_cos,
 )
 
 
@@ -42,6 +42,7 @@ class ObservationIndices:
     one_dof_slot: Tensor  # (J1,)
     key_bodies: Tensor  # (K,) body indices of the key points
     key_offsets: Tensor  # (K, 3) offsets in those bodies' frames
+    joint_order: Tensor  # (J,) position of each joint in [3-DoF joints, 1-DoF joints]
 
     @property
     def num_joints(self) -> int:
@@ -64,6 +65,7 @@ def observation_indices(layout: CharacterLayout) -> ObservationIndices:
         one_dof_slot=torch.tensor(one_slot, dtype=torch.long),
         key_bodies=torch.as_tensor(layout.key_point_bodies, dtype=torch.long),
         key_offsets=torch.as_tensor(layout.key_point_offsets, dtype=torch.float32),
+        joint_order=torch.argsort(torch.tensor(three_slot + one_slot)),
     )
 
 
@@ -84,10 +86,45 @@ def compute_key_points(body_pos: Tensor, body_quat: Tensor, key_bodies: Tensor, 
 def compute_joint_tan_norms(dof_pos: Tensor, idx: ObservationIndices) -> Tensor:
     """Local rotation of every joint from its hinge angles, as (tangent, normal).
     (N,31) -> (N,J,6), joint order."""
-    out = dof_pos.new_empty((dof_pos.shape[0], idx.num_joints, 6))
-    out[:, idx.three_dof_slot] = xyz_hinges_to_tan_norm(dof_pos[:, idx.three_dof])
-    out[:, idx.one_dof_slot] = y_hinge_to_tan_norm(dof_pos[:, idx.one_dof])
-    return out
+    sin, cos = torch.sin(dof_pos), torch.cos(dof_pos)
+    three = xyz_tan_norm_from_sin_cos(sin[:, idx.three_dof], cos[:, idx.three_dof])
+    one = y_tan_norm_from_sin_cos(sin[:, idx.one_dof], cos[:, idx.one_dof])
+    return torch.cat((three, one), dim=1)[:, idx.joint_order]
+
+
+def compute_heading_features(
+    root_pos: Tensor,
+    root_quat: Tensor,
+    root_lin_vel: Tensor,
+    root_ang_vel: Tensor,
+    dof_pos: Tensor,
+    key_pos: Tensor,
+    idx: ObservationIndices,
+) -> Tensor:
+    """The heading-frame parts of the observation, (N, 12 + 6 J + 3 K):
+    root tangent/normal (6), root linear (3) and angular (3) velocity, joint
+    tangents/normals (6 J, joint order), key points relative to the pelvis (3 K).
+
+    root_pos (N,3), root_quat (N,4), root_lin_vel (N,3), root_ang_vel (N,3) world frame;
+    dof_pos (N,31); key_pos (N,K,3) world positions of the key points.
+    """
+    root_tan_norm = quat_to_tan_norm(root_quat).view(-1, 2, 3)
+    # heading = direction of the root's x axis on the floor (its tangent's x, y)
+    fx, fy = root_tan_norm[:, 0, 0:1], root_tan_norm[:, 0, 1:2]
+    inv_len = torch.rsqrt((fx * fx + fy * fy).clamp_min(1e-12))
+    cos, sin = fx * inv_len, fy * inv_len
+    vectors = torch.cat(
+        (root_tan_norm, root_lin_vel[:, None], root_ang_vel[:, None], key_pos - root_pos[:, None, :]), dim=1
+    )
+    local = rotate_about_z(vectors, cos, -sin).flatten(1)  # into the heading frame
+    joints = compute_joint_tan_norms(dof_pos, idx).flatten(1)
+    return torch.cat((local[:, :12], joints, local[:, 12:]), dim=-1)
+
+
+def assemble_observation(root_height: Tensor, features: Tensor, dof_vel: Tensor, num_joints: int) -> Tensor:
+    """(N,), (N, 12 + 6 J + 3 K), (N, 31) -> the observation (N, 140), layout in the module docstring."""
+    split = 12 + 6 * num_joints
+    return torch.cat((root_height[:, None], features[:, :split], dof_vel, features[:, split:]), dim=-1)
 
 
 def compute_character_observation(
@@ -107,21 +144,15 @@ def compute_character_observation(
     Returns (N, 19 + 6 J + 31 + 3 K) = (N, 140). Invariant to rotating the character
     about z and to moving it across the floor.
     """
-    root_tan_norm = quat_to_tan_norm(root_quat).view(-1, 2, 3)
-    # heading = direction of the root's x axis on the floor (its tangent's x, y)
-    fx, fy = root_tan_norm[:, 0, 0:1], root_tan_norm[:, 0, 1:2]
-    inv_len = torch.rsqrt((fx * fx + fy * fy).clamp_min(1e-12))
-    cos, sin = fx * inv_len, fy * inv_len
-    vectors = torch.cat(
-        (root_tan_norm, root_lin_vel[:, None], root_ang_vel[:, None], key_pos - root_pos[:, None, :]), dim=1
-    )
-    local = rotate_about_z(vectors, cos, -sin).flatten(1)  # into the heading frame
-    joints = compute_joint_tan_norms(dof_pos, idx).flatten(1)
-    return torch.cat((root_pos[:, 2:3], local[:, :12], joints, dof_vel, local[:, 12:]), dim=-1)
+    features = compute_heading_features(root_pos, root_quat, root_lin_vel, root_ang_vel, dof_pos, key_pos, idx)
+    return assemble_observation(root_pos[:, 2], features, dof_vel, idx.num_joints)
 
 
 def observe_state(state, idx: ObservationIndices) -> Tensor:
-    """Convenience wrapper: the observation of a `padl.sim.SimState`. -> (N, 140)."""
+    """The observation of a `padl.sim.SimState`. -> (N, 140). Uses the heading-frame
+    features the simulator computed natively when it provides them (same values)."""
+    if state.heading_features is not None:
+        return assemble_observation(state.root_pos[:, 2], state.heading_features, state.dof_vel, idx.num_joints)
     key_pos = compute_key_points(state.body_pos, state.body_quat, idx.key_bodies, idx.key_offsets)
     return compute_character_observation(
         state.root_pos, state.root_quat, state.root_lin_vel, state.root_ang_vel,

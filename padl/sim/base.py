@@ -38,7 +38,10 @@ class SimState:
     root_pos (N,3) root_quat (N,4) root_lin_vel (N,3) root_ang_vel (N,3);
     dof_pos (N,31) dof_vel (N,31) hinge angles (rad) and rates (rad/s);
     body_pos (N,B,3) body_quat (N,B,4); body_contact (N,B) bool, touching the floor;
-    object_pos (N,K,3) object_quat (N,K,4) object_lin_vel (N,K,3) object_ang_vel (N,K,3).
+    object_pos (N,K,3) object_quat (N,K,4) object_lin_vel (N,K,3) object_ang_vel (N,K,3);
+    heading_features (N, 12 + 6 J + 3 K) or None: a backend may compute the
+    heading-frame parts of the observation natively; they then equal
+    `padl.env.observations.compute_heading_features` of this state.
     """
 
     root_pos: Tensor
@@ -54,6 +57,7 @@ class SimState:
     object_quat: Tensor
     object_lin_vel: Tensor
     object_ang_vel: Tensor
+    heading_features: Tensor | None = None
 
     def character_qpos(self) -> Tensor:
         """(N, 38): root position, root quaternion, 31 hinge angles."""

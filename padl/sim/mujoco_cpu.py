@@ -1,11 +1,14 @@
 """C MuJoCo backend.
 
-Physics: one persistent `mujoco.rollout.Rollout` pool steps every environment
-`substeps` times per control step in C threads, reading and writing whole state
-arrays, so no Python runs per environment or per substep.
+Physics: every control step, `threads` MuJoCo rollouts (one per thread, each
+over a contiguous share of the environments) step their environments
+`substeps` times in C, reading and writing whole state arrays, so no Python
+runs per environment or per substep. The threads come from a `SpinPool`, which
+keeps them awake through the short Python gaps between control steps.
 
-Body poses: a kinematics-only model holding `batch` copies of the character
-computes the poses of that many environments in one `mj_kinematics` call.
+Body poses and the heading-frame observation features: a kinematics-only model
+holding up to `kinematics_batch` copies of the character computes them for that
+many environments in one C call (`padl.sim.batch_kinematics`).
 
 Contacts: the model's contact sensors, evaluated by MuJoCo at the start of the
 last substep (for a freshly reset environment: at its reset state).
@@ -21,24 +24,14 @@ import torch
 from mujoco import rollout
 from torch import Tensor
 
-from padl.character.layout import BODY_NAMES, QPOS_SIZE, default_qpos, layout_from_model, mjcf_path
+from padl.character.layout import BODY_NAMES, QPOS_SIZE, default_qpos, layout_from_model
 from padl.character.rotations import quat_rotate
 from padl.sim.base import SimConfig, Simulator, SimState
+from padl.sim.batch_kinematics import BatchKinematics
+from padl.sim.spin_pool import SpinPool
 from padl.sim.scene import SceneConfig, block_body_name, build_scene_model
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
-
-
-def build_kinematics_model(copies: int) -> mujoco.MjModel:
-    """A model with `copies` independent copies of the character: its qpos is the
-    copies' 38-number qpos one after another, and its bodies 1.. are the copies'
-    17 bodies in padl order, copy by copy. Only used for kinematics."""
-    xml = mjcf_path().read_text()
-    spec = mujoco.MjSpec.from_string(xml)  # copy 0; same options, so attaching is silent
-    for i in range(1, copies):
-        child = mujoco.MjSpec.from_string(xml)
-        spec.worldbody.add_frame().attach_body(child.body("pelvis"), f"env{i}/", "")
-    return spec.compile()
 
 
 class MujocoCpuSimulator(Simulator):
@@ -73,14 +66,18 @@ class MujocoCpuSimulator(Simulator):
 
         self._obj_qadr = [int(m.jnt_qposadr[m.joint(block_body_name(c)).id]) for c in self.object_names]
         self._obj_vadr = [int(m.jnt_dofadr[m.joint(block_body_name(c)).id]) for c in self.object_names]
-        self._contact_adr = np.array(
-            [m.sensor_adr[m.sensor(f"contact_{b}").id] for b in BODY_NAMES], dtype=np.int64
-        )
+        contact_adr = [int(m.sensor_adr[m.sensor(f"contact_{b}").id]) for b in BODY_NAMES]
+        if contact_adr != list(range(contact_adr[0], contact_adr[0] + len(BODY_NAMES))):
+            raise ValueError("contact sensors must be consecutive, in body order")
+        self._contact_slice = slice(contact_adr[0], contact_adr[0] + len(BODY_NAMES))
 
         threads = config.threads or os.cpu_count() or 1
         self.threads = max(1, min(threads, n))
-        self._pool = rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
-        self._thread_datas = [mujoco.MjData(m) for _ in range(self.threads)]
+        self._pool = SpinPool(helpers=self.threads - 1)
+        bounds = np.linspace(0, n, self.threads + 1).round().astype(int)
+        self._shares = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+        self._rollouts = [rollout.Rollout(nthread=0) for _ in self._shares]
+        self._thread_datas = [[mujoco.MjData(m)] for _ in self._shares]
         self._models = [m] * n
 
         self._state = np.repeat(self._template[None], n, axis=0)
@@ -89,12 +86,15 @@ class MujocoCpuSimulator(Simulator):
         self._out_sensors = np.zeros((n, self.substeps, m.nsensordata))
         self._sensors = np.zeros((n, m.nsensordata))
 
-        self._kin_batch = max(1, min(kinematics_batch, n))
-        self._kin_model = build_kinematics_model(self._kin_batch)
-        self._kin_data = mujoco.MjData(self._kin_model)
+        # one model for whole batches, a small one for the few environments a reset touches
+        self._kinematics = BatchKinematics(max(1, min(kinematics_batch, n)))
+        self._reset_kinematics = BatchKinematics(max(1, min(8, n)))
         nb = len(BODY_NAMES)
         self._xpos = np.zeros((n, nb, 3), dtype=np.float32)
         self._xquat = np.zeros((n, nb, 4), dtype=np.float32)
+        self._root_rotmat = np.zeros((n, 3, 3))
+        self._features = np.zeros((n, self._kinematics.num_features), dtype=np.float32)
+        self._no_objects = (torch.zeros(n, 0, 3), torch.zeros(n, 0, 4))
 
         standing = torch.as_tensor(default_qpos(), dtype=torch.float64).expand(n, QPOS_SIZE)
         self.reset(torch.arange(n), standing, torch.zeros(n, QPOS_SIZE - 1, dtype=torch.float64))
@@ -102,11 +102,19 @@ class MujocoCpuSimulator(Simulator):
     # --- stepping -------------------------------------------------------------
     def _advance(self, pd_targets: Tensor) -> None:
         self._ctrl[:, :, : self.layout.num_dofs] = pd_targets.detach().cpu().numpy()[:, None, :]
-        self._pool.rollout(
-            self._models, self._thread_datas, self._state, self._ctrl,
-            nstep=self.substeps, skip_checks=True, state=self._out_state, sensordata=self._out_sensors,
-        )
+        self._pool.run([self._rollout_job(i) for i in range(len(self._shares))])
         self._state[:] = self._out_state[:, -1]
+
+    def _rollout_job(self, i: int):
+        share, nstep = self._shares[i], self.substeps
+
+        def job() -> None:
+            self._rollouts[i].rollout(
+                self._models[share], self._thread_datas[i], self._state[share], self._ctrl[share],
+                nstep=nstep, skip_checks=True, state=self._out_state[share], sensordata=self._out_sensors[share],
+            )
+
+        return job
 
     def _step(self, pd_targets: Tensor) -> None:
         self._advance(pd_targets)
@@ -116,17 +124,18 @@ class MujocoCpuSimulator(Simulator):
     def _step_physics_only(self, pd_targets: Tensor) -> None:
         self._advance(pd_targets)
 
-    def _update_poses(self) -> None:
-        """Body poses of every environment from its qpos, `kinematics_batch` per C call."""
-        q0, nb, b = self._qpos_at, len(BODY_NAMES), self._kin_batch
-        kd = self._kin_data
-        for start in range(0, self.num_envs, b):
-            stop = min(start + b, self.num_envs)
-            k = stop - start
-            kd.qpos[: k * QPOS_SIZE] = self._state[start:stop, q0 : q0 + QPOS_SIZE].ravel()
-            mujoco.mj_kinematics(self._kin_model, kd)
-            self._xpos[start:stop] = kd.xpos[1 : 1 + k * nb].reshape(k, nb, 3)
-            self._xquat[start:stop] = kd.xquat[1 : 1 + k * nb].reshape(k, nb, 4)
+    def _update_poses(self, env_ids: np.ndarray | None = None) -> None:
+        """Body poses and heading-frame features from the state (all environments, or `env_ids`)."""
+        q0, v0 = self._qpos_at, self._qvel_at
+        rows = slice(None) if env_ids is None else env_ids
+        kin = self._kinematics if env_ids is None else self._reset_kinematics
+        pos, quat, rot, feats = kin.compute(
+            self._state[rows, q0 : q0 + QPOS_SIZE], self._state[rows, v0 : v0 + QPOS_SIZE - 1]
+        )
+        self._xpos[rows] = pos
+        self._xquat[rows] = quat
+        self._root_rotmat[rows] = rot
+        self._features[rows] = feats
 
     # --- resets and read-out ----------------------------------------------------
     def _reset_envs(self, env_ids, qpos, qvel, object_qpos, object_qvel) -> None:
@@ -144,47 +153,50 @@ class MujocoCpuSimulator(Simulator):
                 rows[:, v0 + self._obj_vadr[k] : v0 + self._obj_vadr[k] + 6] = ov[:, k]
         for adr in [0, *self._obj_qadr]:  # unit quaternions for the root and the blocks
             quat = rows[:, q0 + adr + 3 : q0 + adr + 7]
-            quat /= np.linalg.norm(quat, axis=1, keepdims=True)
-        d, nb = self._scratch, len(BODY_NAMES)
-        for row, i in zip(rows, ids):  # body poses and contact sensors at the reset state
+            quat /= np.sqrt(np.einsum("ij,ij->i", quat, quat))[:, None]
+        d = self._scratch
+        for row, i in zip(rows, ids):  # contact sensors at the reset state
             mujoco.mj_setState(m, d, row, _STATE)
             mujoco.mj_fwdPosition(m, d)
             mujoco.mj_sensorPos(m, d)  # contact sensors need only the position stage
             self._sensors[i] = d.sensordata
-            self._xpos[i] = d.xpos[1 : 1 + nb]
-            self._xquat[i] = d.xquat[1 : 1 + nb]
         self._state[ids] = rows
+        self._update_poses(ids)
 
     def _read_state(self) -> SimState:
-        q0, v0 = self._qpos_at, self._qvel_at
-        state = torch.from_numpy(self._state).to(torch.float32)  # a private copy
-        qpos = state[:, q0 : q0 + self.model.nq]
-        qvel = state[:, v0 : v0 + self.model.nv]
-        root_quat = qpos[:, 3:7]
-        n, k = self.num_envs, self.num_objects
-        if k:
+        q0, v0, nq, nv = self._qpos_at, self._qvel_at, self.model.nq, self.model.nv
+        qpos = torch.from_numpy(self._state[:, q0 : q0 + nq].astype(np.float32))
+        qvel_np = self._state[:, v0 : v0 + nv]
+        # MuJoCo's free-joint angular velocity is in the body frame: rotate it to the world
+        ang_vel = np.einsum("nij,nj->ni", self._root_rotmat, qvel_np[:, 3:6]).astype(np.float32)
+        qvel = torch.from_numpy(qvel_np.astype(np.float32))
+        features = torch.from_numpy(self._features.copy())
+        if self.num_objects:
             qadr = torch.tensor(self._obj_qadr)[:, None] + torch.arange(7)
             vadr = torch.tensor(self._obj_vadr)[:, None] + torch.arange(6)
             object_qpos, object_qvel = qpos[:, qadr], qvel[:, vadr]  # (N,K,7), (N,K,6)
-            object_ang_vel = quat_rotate(object_qpos[..., 3:7], object_qvel[..., 3:6])
+            objects = (
+                object_qpos[..., 0:3], object_qpos[..., 3:7], object_qvel[..., 0:3],
+                quat_rotate(object_qpos[..., 3:7], object_qvel[..., 3:6]),
+            )
         else:
-            object_qpos, object_qvel = qpos.new_zeros((n, 0, 7)), qvel.new_zeros((n, 0, 6))
-            object_ang_vel = object_qvel[..., 3:6]
+            vec, quat = self._no_objects
+            objects = (vec, quat, vec, vec)
         return SimState(
             root_pos=qpos[:, 0:3],
-            root_quat=root_quat,
+            root_quat=qpos[:, 3:7],
             root_lin_vel=qvel[:, 0:3],
-            # MuJoCo's free-joint angular velocity is in the body frame
-            root_ang_vel=quat_rotate(root_quat, qvel[:, 3:6]),
+            root_ang_vel=torch.from_numpy(ang_vel),
             dof_pos=qpos[:, 7:QPOS_SIZE],
             dof_vel=qvel[:, 6 : QPOS_SIZE - 1],
             body_pos=torch.from_numpy(self._xpos.copy()),
             body_quat=torch.from_numpy(self._xquat.copy()),
-            body_contact=torch.from_numpy(self._sensors[:, self._contact_adr] > 0),
-            object_pos=object_qpos[..., 0:3],
-            object_quat=object_qpos[..., 3:7],
-            object_lin_vel=object_qvel[..., 0:3],
-            object_ang_vel=object_ang_vel,
+            body_contact=torch.from_numpy(self._sensors[:, self._contact_slice] > 0),
+            object_pos=objects[0],
+            object_quat=objects[1],
+            object_lin_vel=objects[2],
+            object_ang_vel=objects[3],
+            heading_features=features,
         )
 
     def save_physics_state(self) -> np.ndarray:
@@ -199,3 +211,5 @@ class MujocoCpuSimulator(Simulator):
 
     def close(self) -> None:
         self._pool.close()
+        for r in self._rollouts:
+            r.close()
