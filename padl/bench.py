@@ -25,7 +25,7 @@ def bench_sim(num_envs: int, seconds: float, threads: int = 0, seed: int = 0, bl
     `seconds`, so machine noise hits them alike. Actions are drawn ahead of time from
     N(0, 0.5^2) and converted to PD targets; only the steps themselves are timed.
     """
-    sim = make_simulator(SimConfig(num_envs=num_envs, threads=threads, seed=seed))
+    sim = make_simulator(SimConfig(num_envs=num_envs, threads=threads))
     try:
         env = HumanoidEnv(sim)
         gen = torch.Generator().manual_seed(seed)

@@ -21,13 +21,13 @@ from padl.errors import PadlError
 @dataclass
 class SimConfig:
     """Backend choice and stepping. Physics runs at the MJCF timestep (1/120 s);
-    one control step is `substeps` physics steps (4 -> 30 Hz)."""
+    one control step is `substeps` physics steps (4 -> 30 Hz). Simulators draw no
+    random numbers: the same resets and targets give bitwise the same states."""
 
     backend: str = "mujoco_cpu"
     num_envs: int = 64
     substeps: int = 4
     threads: int = 0  # 0: one per CPU core
-    seed: int = 0
 
 
 @dataclass

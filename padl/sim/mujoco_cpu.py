@@ -3,12 +3,12 @@
 Physics: every control step, `threads` MuJoCo rollouts (one per thread, each
 over a contiguous share of the environments) step their environments
 `substeps` times in C, reading and writing whole state arrays, so no Python
-runs per environment or per substep. The threads come from a `SpinPool`, which
-keeps them awake through the short Python gaps between control steps.
+runs per environment or per substep (`padl.sim.spin_pool` runs the shares).
 
-Body poses and the heading-frame observation features: a kinematics-only model
-holding up to `kinematics_batch` copies of the character computes them for that
-many environments in one C call (`padl.sim.batch_kinematics`).
+Body poses and the heading-frame observation features: right after its
+rollout, each thread computes them for its share with a kinematics-only model
+holding copies of the character, one C call per `kinematics_batch`
+environments (`padl.sim.batch_kinematics`).
 
 Contacts: the model's contact sensors, evaluated by MuJoCo at the start of the
 last substep (for a freshly reset environment: at its reset state).
@@ -86,26 +86,25 @@ class MujocoCpuSimulator(Simulator):
         self._out_sensors = np.zeros((n, self.substeps, m.nsensordata))
         self._sensors = np.zeros((n, m.nsensordata))
 
-        # one model for whole batches, a small one for the few environments a reset touches
-        self._kinematics = BatchKinematics(max(1, min(kinematics_batch, n)))
+        # one kinematics model per thread share, a small one for the few environments a reset touches
+        self._kinematics = [
+            BatchKinematics(max(1, min(kinematics_batch, share.stop - share.start))) for share in self._shares
+        ]
         self._reset_kinematics = BatchKinematics(max(1, min(8, n)))
         nb = len(BODY_NAMES)
         self._xpos = np.zeros((n, nb, 3), dtype=np.float32)
         self._xquat = np.zeros((n, nb, 4), dtype=np.float32)
         self._root_rotmat = np.zeros((n, 3, 3))
-        self._features = np.zeros((n, self._kinematics.num_features), dtype=np.float32)
+        self._features = np.zeros((n, self._reset_kinematics.num_features), dtype=np.float32)
         self._no_objects = (torch.zeros(n, 0, 3), torch.zeros(n, 0, 4))
 
         standing = torch.as_tensor(default_qpos(), dtype=torch.float64).expand(n, QPOS_SIZE)
         self.reset(torch.arange(n), standing, torch.zeros(n, QPOS_SIZE - 1, dtype=torch.float64))
 
     # --- stepping -------------------------------------------------------------
-    def _advance(self, pd_targets: Tensor) -> None:
-        self._ctrl[:, :, : self.layout.num_dofs] = pd_targets.detach().cpu().numpy()[:, None, :]
-        self._pool.run([self._rollout_job(i) for i in range(len(self._shares))])
-        self._state[:] = self._out_state[:, -1]
-
-    def _rollout_job(self, i: int):
+    # Each thread steps its share of the environments and then, still in parallel,
+    # computes that share's body poses and features: the C calls release the GIL.
+    def _share_job(self, i: int, read_out: bool):
         share, nstep = self._shares[i], self.substeps
 
         def job() -> None:
@@ -113,23 +112,27 @@ class MujocoCpuSimulator(Simulator):
                 self._models[share], self._thread_datas[i], self._state[share], self._ctrl[share],
                 nstep=nstep, skip_checks=True, state=self._out_state[share], sensordata=self._out_sensors[share],
             )
+            self._state[share] = self._out_state[share, -1]
+            if read_out:
+                self._sensors[share] = self._out_sensors[share, -1]
+                self._update_poses(share, self._kinematics[i])
 
         return job
 
+    def _advance(self, pd_targets: Tensor, read_out: bool) -> None:
+        self._ctrl[:, :, : self.layout.num_dofs] = pd_targets.detach().cpu().numpy()[:, None, :]
+        self._pool.run([self._share_job(i, read_out) for i in range(len(self._shares))])
+
     def _step(self, pd_targets: Tensor) -> None:
-        self._advance(pd_targets)
-        self._sensors[:] = self._out_sensors[:, -1]
-        self._update_poses()
+        self._advance(pd_targets, read_out=True)
 
     def _step_physics_only(self, pd_targets: Tensor) -> None:
-        self._advance(pd_targets)
+        self._advance(pd_targets, read_out=False)
 
-    def _update_poses(self, env_ids: np.ndarray | None = None) -> None:
-        """Body poses and heading-frame features from the state (all environments, or `env_ids`)."""
+    def _update_poses(self, rows: slice | np.ndarray, kinematics: BatchKinematics) -> None:
+        """Body poses and heading-frame features of environments `rows` from their state."""
         q0, v0 = self._qpos_at, self._qvel_at
-        rows = slice(None) if env_ids is None else env_ids
-        kin = self._kinematics if env_ids is None else self._reset_kinematics
-        pos, quat, rot, feats = kin.compute(
+        pos, quat, rot, feats = kinematics.compute(
             self._state[rows, q0 : q0 + QPOS_SIZE], self._state[rows, v0 : v0 + QPOS_SIZE - 1]
         )
         self._xpos[rows] = pos
@@ -161,7 +164,7 @@ class MujocoCpuSimulator(Simulator):
             mujoco.mj_sensorPos(m, d)  # contact sensors need only the position stage
             self._sensors[i] = d.sensordata
         self._state[ids] = rows
-        self._update_poses(ids)
+        self._update_poses(ids, self._reset_kinematics)
 
     def _read_state(self) -> SimState:
         q0, v0, nq, nv = self._qpos_at, self._qvel_at, self.model.nq, self.model.nv

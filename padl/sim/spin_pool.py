@@ -1,11 +1,12 @@
-"""A tiny thread pool whose helpers spin briefly before sleeping.
+"""A minimal pool: the calling thread runs the first share of a job, helper threads
+the others.
 
-Waking a sleeping thread on a virtual machine can take a millisecond, as long as
-the physics of a whole control step. Between two control steps the simulator is
-idle only for the Python work of the environment (well under that), so helpers
-spin through such gaps and only block after `spin_s` of idleness. The calling
-thread does the first share of every job itself. Jobs must release the GIL
-(MuJoCo's rollout does) for the shares to run in parallel.
+The caller waits for its helpers by yielding (`time.sleep(0)`), not sleeping:
+the helpers are inside GIL-free MuJoCo calls then, so nothing competes for the
+GIL, and the caller's core stays awake for the Python work that follows.
+Helpers sleep on an event between jobs: measured on this 2-vCPU machine,
+helpers that spun between jobs slowed the caller's Python by 0.3-0.4 ms per
+control step (GIL and cache contention), more than any wake-up they saved.
 """
 
 from __future__ import annotations
@@ -16,9 +17,7 @@ from collections.abc import Callable
 
 
 class _Helper:
-    def __init__(self, spin_s: float, poll_s: float, name: str):
-        self.spin_s = spin_s
-        self.poll_s = poll_s
+    def __init__(self, name: str):
         self.job: Callable[[], None] | None = None
         self.done = True
         self.error: BaseException | None = None
@@ -28,32 +27,26 @@ class _Helper:
         self.thread.start()
 
     def _loop(self) -> None:
-        idle_since = time.perf_counter()
         while True:
-            job = self.job
-            if job is not None:
-                self.job = None
-                try:
-                    job()
-                except BaseException as exc:  # handed to the caller in wait()
-                    self.error = exc
-                self.done = True
-                idle_since = time.perf_counter()
-            elif self.closed:
+            self.wake.wait()
+            self.wake.clear()
+            if self.closed:
                 return
-            elif time.perf_counter() - idle_since > self.spin_s:
-                self.wake.wait()
-                self.wake.clear()
-                idle_since = time.perf_counter()
-            else:
-                time.sleep(self.poll_s)  # yield the GIL, keep the core (nearly) awake
+            job, self.job = self.job, None
+            if job is None:
+                continue
+            try:
+                job()
+            except BaseException as exc:  # handed to the caller in run()
+                self.error = exc
+            self.done = True
 
 
 class SpinPool:
-    """Run `len(jobs)` callables in parallel on the caller plus `helpers` threads."""
+    """Run up to `helpers + 1` callables in parallel: the first on the caller."""
 
-    def __init__(self, helpers: int, spin_s: float = 0.005, poll_s: float = 0.0):
-        self._helpers = [_Helper(spin_s, poll_s, f"padl-sim-{i}") for i in range(helpers)]
+    def __init__(self, helpers: int):
+        self._helpers = [_Helper(f"padl-sim-{i}") for i in range(helpers)]
 
     @property
     def size(self) -> int:
