@@ -86,12 +86,12 @@ class BatchKinematics:
 
     def compute(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Character states qpos (N,38), qvel (N,37) -> body_pos (N,17,3), body_quat (N,17,4),
-        root rotation matrices (N,3,3), and features (N, 12 + 6 J + 3 K): root tangent/normal,
+        world-frame root angular velocity (N,3), and features (N, 12 + 6 J + 3 K): root tangent/normal,
         root linear and angular velocity, joint tangents/normals, key points, all in the
         heading frame (`padl.env.observations.compute_heading_features`)."""
         n = len(qpos)
         pos, quat = np.empty((n, _NB, 3)), np.empty((n, _NB, 4))
-        rot, feats = np.empty((n, 3, 3)), np.empty((n, self.num_features))
+        ang_world, feats = np.empty((n, 3)), np.empty((n, self.num_features))
         m, d, b = self.model, self.data, self.copies
         nsens = self.num_features - 6
         for start in range(0, n, b):
@@ -109,11 +109,11 @@ class BatchKinematics:
             bodies = slice(1, 1 + k * self._stride)
             pos[start:stop] = d.xpos[bodies].reshape(k, self._stride, 3)[:, 1:]
             quat[start:stop] = d.xquat[bodies].reshape(k, self._stride, 4)[:, 1:]
-            r = rot[start:stop] = d.xmat[bodies].reshape(k, self._stride, 3, 3)[:, 1]
+            r = d.xmat[bodies].reshape(k, self._stride, 3, 3)[:, 1]
             sens = d.sensordata[: k * nsens].reshape(k, nsens)
             v = qvel[start:stop]
             c, s = np.cos(yaw), np.sin(yaw)
-            ang = np.einsum("nij,nj->ni", r, v[:, 3:6])  # body frame -> world
+            ang = ang_world[start:stop] = np.einsum("nij,nj->ni", r, v[:, 3:6])  # body frame -> world
             f = feats[start:stop]
             f[:, 0:6] = sens[:, 0:6]
             for col, vec in ((6, v[:, 0:3]), (9, ang)):  # world -> heading frame: rotate by -yaw
@@ -121,4 +121,4 @@ class BatchKinematics:
                 f[:, col + 1] = -s * vec[:, 0] + c * vec[:, 1]
                 f[:, col + 2] = vec[:, 2]
             f[:, 12:] = sens[:, 6:]
-        return pos, quat, rot, feats
+        return pos, quat, ang_world, feats

@@ -94,7 +94,7 @@ class MujocoCpuSimulator(Simulator):
         nb = len(BODY_NAMES)
         self._xpos = np.zeros((n, nb, 3), dtype=np.float32)
         self._xquat = np.zeros((n, nb, 4), dtype=np.float32)
-        self._root_rotmat = np.zeros((n, 3, 3))
+        self._root_ang_vel = np.zeros((n, 3), dtype=np.float32)  # world frame
         self._features = np.zeros((n, self._reset_kinematics.num_features), dtype=np.float32)
         self._no_objects = (torch.zeros(n, 0, 3), torch.zeros(n, 0, 4))
 
@@ -132,12 +132,12 @@ class MujocoCpuSimulator(Simulator):
     def _update_poses(self, rows: slice | np.ndarray, kinematics: BatchKinematics) -> None:
         """Body poses and heading-frame features of environments `rows` from their state."""
         q0, v0 = self._qpos_at, self._qvel_at
-        pos, quat, rot, feats = kinematics.compute(
+        pos, quat, ang_vel, feats = kinematics.compute(
             self._state[rows, q0 : q0 + QPOS_SIZE], self._state[rows, v0 : v0 + QPOS_SIZE - 1]
         )
         self._xpos[rows] = pos
         self._xquat[rows] = quat
-        self._root_rotmat[rows] = rot
+        self._root_ang_vel[rows] = ang_vel
         self._features[rows] = feats
 
     # --- resets and read-out ----------------------------------------------------
@@ -170,8 +170,6 @@ class MujocoCpuSimulator(Simulator):
         q0, v0, nq, nv = self._qpos_at, self._qvel_at, self.model.nq, self.model.nv
         qpos = torch.from_numpy(self._state[:, q0 : q0 + nq].astype(np.float32))
         qvel_np = self._state[:, v0 : v0 + nv]
-        # MuJoCo's free-joint angular velocity is in the body frame: rotate it to the world
-        ang_vel = np.einsum("nij,nj->ni", self._root_rotmat, qvel_np[:, 3:6]).astype(np.float32)
         qvel = torch.from_numpy(qvel_np.astype(np.float32))
         features = torch.from_numpy(self._features.copy())
         if self.num_objects:
@@ -189,7 +187,8 @@ class MujocoCpuSimulator(Simulator):
             root_pos=qpos[:, 0:3],
             root_quat=qpos[:, 3:7],
             root_lin_vel=qvel[:, 0:3],
-            root_ang_vel=torch.from_numpy(ang_vel),
+            # MuJoCo's free-joint angular velocity is in the body frame; this is the world's
+            root_ang_vel=torch.from_numpy(self._root_ang_vel.copy()),
             dof_pos=qpos[:, 7:QPOS_SIZE],
             dof_vel=qvel[:, 6 : QPOS_SIZE - 1],
             body_pos=torch.from_numpy(self._xpos.copy()),

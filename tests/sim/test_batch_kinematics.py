@@ -27,7 +27,7 @@ def test_poses_and_features_match_mujoco_and_the_torch_observation(rng):
     kin = BatchKinematics(copies=3)
     names = [kin.model.body(i).name for i in range(2, 2 + len(BODY_NAMES))]
     assert names == [f"env0/{b}" for b in BODY_NAMES]
-    pos, quat, rot, feats = kin.compute(qpos, qvel)
+    pos, quat, ang_world, feats = kin.compute(qpos, qvel)
     assert feats.shape == (n, 12 + 78 + 18) == (n, kin.num_features)
 
     d = mujoco.MjData(m)
@@ -36,7 +36,7 @@ def test_poses_and_features_match_mujoco_and_the_torch_observation(rng):
         mujoco.mj_kinematics(m, d)
         assert np.allclose(pos[i], d.xpos[1:18], atol=1e-9)
         assert np.allclose(np.abs(np.einsum("bi,bi->b", quat[i], d.xquat[1:18])), 1.0, atol=1e-9)
-        assert np.allclose(rot[i], d.xmat[1].reshape(3, 3), atol=1e-9)
+        assert np.allclose(ang_world[i], d.xmat[1].reshape(3, 3) @ qvel[i, 3:6], atol=1e-9)
 
     idx = observation_indices(default_layout())
     q = torch.as_tensor(qpos)
