@@ -86,6 +86,70 @@ def _cmd_render(args: argparse.Namespace) -> None:
     _emit(result, args.json)
 
 
+def _cmd_data_import(args: argparse.Namespace) -> None:
+    import time
+
+    from padl.motion.importers import import_motions
+
+    start = time.perf_counter()
+    dataset = import_motions(
+        [Path(p) for p in args.sources], args.format, Path(args.out), Path(args.captions) if args.captions else None
+    )
+    _emit(
+        {"out": str(dataset.root.resolve()), "imported": len(args.sources), "clips": len(dataset.clips),
+         "seconds": round(time.perf_counter() - start, 3)},
+        args.json,
+    )
+
+
+def _cmd_data_info(args: argparse.Namespace) -> None:
+    from padl.motion.dataset import load_dataset
+
+    dataset = load_dataset(Path(args.dataset) if args.dataset else None)
+    clips = []
+    for entry in dataset.clips:
+        clip = dataset.load_clip(entry.id)
+        clips.append({"id": entry.id, "frames": clip.num_frames, "fps": clip.fps,
+                      "duration_s": round(clip.duration, 4), "captions": entry.captions})
+    result = {"path": str(dataset.root.resolve()), "clips": clips,
+              "total_duration_s": round(sum(c["duration_s"] for c in clips), 4)}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for c in clips:
+            print(f"{c['id']:>18}  {c['frames']:4d} frames @ {c['fps']:g} fps  {c['duration_s']:6.2f} s  {c['captions'][0]}")
+        print(f"{len(clips)} clips, {result['total_duration_s']:.1f} s in {result['path']}")
+
+
+def _cmd_render_motion(args: argparse.Namespace) -> None:
+    import torch
+
+    from padl.character.layout import load_character_model
+    from padl.motion.dataset import load_dataset
+    from padl.viz.motion_video import render_clip_video, render_filmstrip
+    from padl.viz.render import RenderConfig, check_video_path
+
+    torch.set_num_threads(1)
+    if args.out is None and args.filmstrip is None:
+        raise PadlError("give --out VIDEO and/or --filmstrip PNG")
+    if args.out:
+        check_video_path(Path(args.out))
+    if args.filmstrip and not args.filmstrip.lower().endswith(".png"):
+        raise PadlError(f"--filmstrip must end in .png, got {Path(args.filmstrip).name!r}")
+    dataset = load_dataset(Path(args.dataset) if args.dataset else None)
+    clip = dataset.load_clip(args.clip)
+    model = load_character_model()
+    config = RenderConfig(width=args.width, height=args.height)
+    result: dict = {"clip": args.clip}
+    if args.out:
+        result["frames"] = render_clip_video(clip, model, Path(args.out), config)
+        result["out"] = str(Path(args.out).resolve())
+    if args.filmstrip:
+        render_filmstrip(clip, model, Path(args.filmstrip), RenderConfig(width=args.width // 2, height=args.height))
+        result["filmstrip"] = str(Path(args.filmstrip).resolve())
+    _emit(result, args.json)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="padl", description="Language-directed physics-based character animation (PADL).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -113,6 +177,30 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--height", type=_positive_int, default=272)
     render.add_argument("--json", action="store_true", help="print JSON only")
     render.set_defaults(func=_cmd_render)
+
+    data = sub.add_parser("data", help="motion clips and captioned datasets")
+    data_sub = data.add_subparsers(dest="data_command", required=True, parser_class=_Parser)
+    imp = data_sub.add_parser("import", help="convert mocap files into clips and a dataset.yaml")
+    imp.add_argument("sources", nargs="+", metavar="SRC")
+    imp.add_argument("--format", required=True, choices=["deepmimic", "ase"])
+    imp.add_argument("--out", required=True, help="dataset folder (created, or merged into)")
+    imp.add_argument("--captions", help="YAML mapping clip ids to lists of captions")
+    imp.add_argument("--json", action="store_true", help="print JSON only")
+    imp.set_defaults(func=_cmd_data_import)
+    info_d = data_sub.add_parser("info", help="validate a dataset and list its clips")
+    info_d.add_argument("dataset", nargs="?", help="dataset folder (default: the built-in dataset)")
+    info_d.add_argument("--json", action="store_true", help="print JSON only")
+    info_d.set_defaults(func=_cmd_data_info)
+
+    rm = sub.add_parser("render-motion", help="play a clip kinematically to a video and/or a filmstrip")
+    rm.add_argument("clip", help="clip id")
+    rm.add_argument("--out", help="output video (.mp4 or .gif)")
+    rm.add_argument("--filmstrip", help="also write 6 evenly spaced frames side by side (.png)")
+    rm.add_argument("--dataset", help="dataset folder (default: the built-in dataset)")
+    rm.add_argument("--width", type=_positive_int, default=480)
+    rm.add_argument("--height", type=_positive_int, default=272)
+    rm.add_argument("--json", action="store_true", help="print JSON only")
+    rm.set_defaults(func=_cmd_render_motion)
     return parser
 
 

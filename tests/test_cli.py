@@ -76,3 +76,53 @@ def test_render_writes_a_video(tmp_path, name, capsys):
     frame = np.asarray(frames[5])
     assert frame.shape[:2] == (64, 96)
     assert frame.std() > 5  # a real picture, not a blank frame
+
+
+def test_data_info_builtin(capsys):
+    assert main(["data", "info", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"path", "clips", "total_duration_s"}
+    assert len(out["clips"]) >= 20
+    walk = next(c for c in out["clips"] if c["id"] == "walk")
+    assert set(walk) == {"id", "frames", "fps", "duration_s", "captions"}
+    assert walk["duration_s"] == pytest.approx((walk["frames"] - 1) / walk["fps"], abs=1e-3)
+    assert out["total_duration_s"] == pytest.approx(sum(c["duration_s"] for c in out["clips"]), abs=1e-2)
+
+
+def test_data_info_fails_cleanly_on_a_bad_clip(tmp_path):
+    (tmp_path / "dataset.yaml").write_text("clips:\n- {id: a, file: a.npz, captions: [walk]}\n")
+    (tmp_path / "a.npz").write_bytes(b"garbage")
+    res = _run("data", "info", str(tmp_path), "--json")
+    assert res.returncode == 2 and res.stdout == ""
+    assert res.stderr.startswith("padl: error: ") and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_data_import_cli(tmp_path, rng):
+    from tests.motion.helpers import smooth_motion, write_ase, write_deepmimic
+
+    write_deepmimic(tmp_path / "humanoid3d_hop.txt", smooth_motion(rng, 12))
+    write_ase(tmp_path / "RL_Avatar_Swing_Motion.npy", smooth_motion(rng, 12))
+    out = tmp_path / "ds"
+    res = _run("data", "import", str(tmp_path / "humanoid3d_hop.txt"), "--format", "deepmimic", "--out", str(out), "--json")
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["clips"] == 1
+    res = _run("data", "import", str(tmp_path / "RL_Avatar_Swing_Motion.npy"), "--format", "ase", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    info = json.loads(_run("data", "info", str(out), "--json").stdout)
+    assert [c["id"] for c in info["clips"]] == ["hop", "Swing"]
+    res = _run("data", "import", str(tmp_path / "nope.txt"), "--format", "deepmimic", "--out", str(tmp_path / "x"))
+    assert res.returncode == 2 and "no such file" in res.stderr and not (tmp_path / "x").exists()
+
+
+def test_render_motion_video_and_filmstrip(tmp_path, capsys):
+    video, strip = tmp_path / "walk.mp4", tmp_path / "walk.png"
+    args = ["render-motion", "walk", "--out", str(video), "--filmstrip", str(strip), "--width", "96", "--height", "64"]
+    assert main(args + ["--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["frames"] == 39 and video.stat().st_size > 1000
+    import imageio.v2 as imageio
+
+    picture = imageio.imread(strip)
+    assert picture.shape[:2] == (64, 6 * 48) and picture.std() > 5
+    assert main(["render-motion", "no_such_clip", "--out", str(tmp_path / "x.mp4")]) == 2
+    assert "no clip 'no_such_clip'" in capsys.readouterr().err

@@ -1,0 +1,1 @@
+"""Built-in data shipped with padl (small, attributed)."""

@@ -1,0 +1,1 @@
+"""Motion clips, captioned datasets, importers and the motion library."""

@@ -1,0 +1,181 @@
+"""Motion library: every clip of a dataset packed into tensors, sampled and
+interpolated for reference-state initialisation and discriminator demonstrations.
+
+Interpolation: root position and hinges linearly, root rotation by slerp.
+Velocities: finite differences between consecutive frames (the last frame
+repeats the one before), interpolated linearly. Body positions by FK, and
+demonstration transitions (s, s') by the policy's own observation function.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from padl.character.kinematics import forward_kinematics, kinematic_tree
+from padl.character.layout import default_layout, load_character_model
+from padl.character.rotations import (
+    matrix_to_quat,
+    quat_conj,
+    quat_mul,
+    quat_normalize,
+    quat_rotate,
+    quat_to_exp_map,
+)
+from padl.env.observations import compute_character_observation, compute_key_points, observation_indices
+from padl.errors import PadlError
+from padl.motion.dataset import Dataset
+
+
+@dataclass
+class MotionState:
+    """Reference states, world frame. qpos (N,38); qvel (N,37) in MuJoCo's convention
+    (root angular velocity in the root's body frame); root_ang_vel (N,3) world frame."""
+
+    qpos: Tensor
+    qvel: Tensor
+    root_lin_vel: Tensor
+    root_ang_vel: Tensor
+
+    @property
+    def root_pos(self) -> Tensor:
+        return self.qpos[:, 0:3]
+
+    @property
+    def root_quat(self) -> Tensor:
+        return self.qpos[:, 3:7]
+
+    @property
+    def dof_pos(self) -> Tensor:
+        return self.qpos[:, 7:]
+
+    @property
+    def dof_vel(self) -> Tensor:
+        return self.qvel[:, 6:]
+
+
+def slerp(q0: Tensor, q1: Tensor, alpha: Tensor) -> Tensor:
+    """Spherical interpolation of unit quaternions (N,4) by alpha (N,), shortest arc."""
+    dot = (q0 * q1).sum(-1, keepdim=True)
+    q1 = torch.where(dot < 0, -q1, q1)
+    dot = dot.abs().clamp(max=1.0)
+    theta = torch.acos(dot)
+    sin = torch.sin(theta)
+    a = alpha[:, None]
+    small = sin < 1e-6
+    w0 = torch.where(small, 1 - a, torch.sin((1 - a) * theta) / torch.where(small, 1.0, sin))
+    w1 = torch.where(small, a, torch.sin(a * theta) / torch.where(small, 1.0, sin))
+    return quat_normalize(w0 * q0 + w1 * q1)
+
+
+class MotionLibrary:
+    def __init__(self, dataset: Dataset):
+        if not dataset.clips:
+            raise PadlError(f"{dataset.root}: the dataset has no clips")
+        self.clip_ids = [e.id for e in dataset.clips]
+        clips = [dataset.load_clip(e.id) for e in dataset.clips]
+        self.fps = torch.tensor([c.fps for c in clips], dtype=torch.float64)
+        self.num_frames = torch.tensor([c.num_frames for c in clips])
+        self.duration = (self.num_frames - 1).double() / self.fps
+        self.start = torch.cumsum(torch.cat((torch.zeros(1, dtype=torch.long), self.num_frames[:-1])), 0)
+        self.weights = torch.tensor([e.weight for e in dataset.clips], dtype=torch.float64)
+        self.loop = torch.tensor([e.loop for e in dataset.clips])
+        self.qpos = torch.cat([torch.as_tensor(c.qpos, dtype=torch.float64) for c in clips])
+        self._frame_velocities()
+        model = load_character_model()
+        self.tree = kinematic_tree(model)
+        self.obs_indices = observation_indices(default_layout())
+
+    @property
+    def num_clips(self) -> int:
+        return len(self.clip_ids)
+
+    def index(self, clip_id: str) -> int:
+        try:
+            return self.clip_ids.index(clip_id)
+        except ValueError:
+            raise PadlError(f"no clip {clip_id!r} in the motion library") from None
+
+    def _frame_velocities(self) -> None:
+        """Per-frame velocities by forward differences inside each clip."""
+        q = self.qpos
+        last = self.start + self.num_frames - 1
+        prv, nxt = torch.arange(len(q)), torch.arange(1, len(q) + 1)
+        prv[last], nxt[last] = last - 1, last  # the last frame repeats the one before
+        fps = torch.repeat_interleave(self.fps, self.num_frames)[:, None]
+        a, b = q[prv], q[nxt]
+        self.lin_vel = (b[:, 0:3] - a[:, 0:3]) * fps
+        dq = quat_mul(quat_normalize(b[:, 3:7]), quat_conj(quat_normalize(a[:, 3:7])))
+        self.ang_vel = quat_to_exp_map(dq) * fps  # world frame
+        self.dof_vel = (b[:, 7:] - a[:, 7:]) * fps
+
+    # --- sampling -----------------------------------------------------------
+    def sample_clips(self, n: int, generator: torch.Generator | None = None) -> Tensor:
+        """(n,) clip indices drawn with the dataset's weights."""
+        return torch.multinomial(self.weights, n, replacement=True, generator=generator)
+
+    def sample_times(self, clips: Tensor, generator: torch.Generator | None = None, end_margin: float = 0.0) -> Tensor:
+        """(n,) times uniform in [0, duration - end_margin] of each clip (seconds)."""
+        span = (self.duration[clips] - end_margin).clamp(min=0.0)
+        return torch.rand(len(clips), generator=generator, dtype=torch.float64) * span
+
+    # --- states ---------------------------------------------------------------
+    def state(self, clips: Tensor, times: Tensor) -> MotionState:
+        """Interpolated reference states of clips (N,) at times (N,) in seconds (clamped to the clip)."""
+        clips = torch.as_tensor(clips, dtype=torch.long)
+        t = torch.as_tensor(times, dtype=torch.float64).clamp(min=0.0)
+        t = torch.minimum(t, self.duration[clips])
+        pos = t * self.fps[clips]
+        f0 = pos.floor().long().clamp(max=(self.num_frames[clips] - 1))
+        f1 = torch.minimum(f0 + 1, self.num_frames[clips] - 1)
+        alpha = (pos - f0.double()).clamp(0.0, 1.0)
+        i0, i1 = self.start[clips] + f0, self.start[clips] + f1
+        a = alpha[:, None]
+        q0, q1 = self.qpos[i0], self.qpos[i1]
+        qpos = torch.cat(
+            ((1 - a) * q0[:, 0:3] + a * q1[:, 0:3], slerp(q0[:, 3:7], q1[:, 3:7], alpha),
+             (1 - a) * q0[:, 7:] + a * q1[:, 7:]),
+            dim=1,
+        )
+        lin = (1 - a) * self.lin_vel[i0] + a * self.lin_vel[i1]
+        ang = (1 - a) * self.ang_vel[i0] + a * self.ang_vel[i1]
+        dof_vel = (1 - a) * self.dof_vel[i0] + a * self.dof_vel[i1]
+        ang_body = quat_rotate(quat_conj(qpos[:, 3:7]), ang)
+        qvel = torch.cat((lin, ang_body, dof_vel), dim=1)
+        return MotionState(qpos=qpos, qvel=qvel, root_lin_vel=lin, root_ang_vel=ang)
+
+    def body_poses(self, state: MotionState) -> tuple[Tensor, Tensor]:
+        """FK: body positions (N,17,3) and quaternions (N,17,4)."""
+        pos, rot = forward_kinematics(state.qpos, self.tree)
+        return pos, matrix_to_quat(rot)
+
+    def observations(self, state: MotionState) -> Tensor:
+        """The policy's observation of reference states. (N, 140) float32."""
+        pos, quat = self.body_poses(state)
+        idx = self.obs_indices
+        key = compute_key_points(pos, quat, idx.key_bodies, idx.key_offsets.to(pos.dtype))
+        return compute_character_observation(
+            state.root_pos, state.root_quat, state.root_lin_vel, state.root_ang_vel,
+            state.dof_pos, state.dof_vel, key, idx,
+        ).float()
+
+    def demo_transitions(
+        self, clips: Tensor, dt: float, generator: torch.Generator | None = None, times: Tensor | None = None
+    ) -> tuple[Tensor, Tensor]:
+        """Demonstration transitions (s, s') of the given clips, s' taken dt seconds after s:
+        two (N, 140) observation batches. Times are sampled so that t + dt stays in the clip."""
+        clips = torch.as_tensor(clips, dtype=torch.long)
+        if times is None:
+            times = self.sample_times(clips, generator, end_margin=dt)
+        return self.observations(self.state(clips, times)), self.observations(self.state(clips, times + dt))
+
+    def reference_state_init(
+        self, n: int, generator: torch.Generator | None = None, clips: Tensor | None = None
+    ) -> tuple[Tensor, Tensor, MotionState]:
+        """Reference-state initialisation: clips (n,) (sampled by weight unless given), times (n,),
+        and their states (qpos, qvel ready for `Simulator.reset`)."""
+        clips = self.sample_clips(n, generator) if clips is None else torch.as_tensor(clips, dtype=torch.long)
+        times = self.sample_times(clips, generator)
+        return clips, times, self.state(clips, times)

@@ -1,0 +1,108 @@
+import math
+
+import mujoco
+import numpy as np
+import torch
+
+from padl.character.layout import load_character_model
+from padl.character.rotations import quat_rotate
+from padl.motion.clip import Clip, save_clip
+from padl.motion.dataset import ClipEntry, Dataset, load_dataset, save_dataset
+from padl.motion.library import MotionLibrary, slerp
+from tests.motion.helpers import smooth_motion
+
+
+def _library(tmp_path, clips, weights=None):
+    entries = []
+    for k, q in enumerate(clips):
+        save_clip(tmp_path / f"c{k}.npz", Clip(30.0, q.astype(np.float32)))
+        entries.append(ClipEntry(f"c{k}", f"c{k}.npz", [f"clip {k}"], (weights or [1.0] * len(clips))[k]))
+    save_dataset(Dataset(tmp_path, entries))
+    return MotionLibrary(load_dataset(tmp_path))
+
+
+def test_builtin_library_loads():
+    lib = MotionLibrary(load_dataset())
+    assert lib.num_clips >= 20 and lib.qpos.shape[1] == 38
+    assert lib.index("walk") == lib.clip_ids.index("walk")
+
+
+def test_weighted_sampling(tmp_path, rng):
+    lib = _library(tmp_path, [smooth_motion(rng, 10), smooth_motion(rng, 10)], weights=[3.0, 1.0])
+    draws = lib.sample_clips(20000, torch.Generator().manual_seed(0))
+    assert abs((draws == 0).double().mean().item() - 0.75) < 0.02
+    times = lib.sample_times(draws, torch.Generator().manual_seed(1), end_margin=0.1)
+    assert times.min() >= 0 and times.max() <= 9 / 30 - 0.1 + 1e-9
+
+
+def test_states_at_frames_and_between(tmp_path, rng):
+    q = smooth_motion(rng, 12)
+    lib = _library(tmp_path, [q])
+    clips = torch.zeros(3, dtype=torch.long)
+    st = lib.state(clips, torch.tensor([0.0, 4 / 30, 11 / 30], dtype=torch.float64))
+    assert torch.allclose(st.qpos, torch.as_tensor(q[[0, 4, 11]]).float().double(), atol=1e-6)
+    mid = lib.state(clips[:1], torch.tensor([4.5 / 30], dtype=torch.float64))
+    a, b = torch.as_tensor(q[4]).float().double(), torch.as_tensor(q[5]).float().double()
+    assert torch.allclose(mid.qpos[0, 7:], 0.5 * (a[7:] + b[7:]), atol=1e-9)
+    assert torch.allclose(mid.qpos[0, :3], 0.5 * (a[:3] + b[:3]), atol=1e-9)
+    halfway = slerp(a[None, 3:7], b[None, 3:7], torch.tensor([0.5], dtype=torch.float64))
+    assert torch.allclose(mid.qpos[0, 3:7], halfway[0], atol=1e-9)
+    # beyond the end: clamped to the last frame
+    assert torch.allclose(lib.state(clips[:1], torch.tensor([5.0])).qpos[0], b.new_tensor(q[11]).float().double(), atol=1e-6)
+
+
+def test_velocities_by_finite_differences(tmp_path):
+    t = np.arange(20) / 30.0
+    q = np.zeros((20, 38))
+    q[:, 0] = 1.5 * t  # 1.5 m/s along x
+    q[:, 2] = 0.9
+    yaw = 0.8 * t  # 0.8 rad/s about z
+    q[:, 3], q[:, 6] = np.cos(yaw / 2), np.sin(yaw / 2)
+    q[:, 7 + 20] = 0.3 + 0.6 * t  # right knee at 0.6 rad/s
+    lib = _library(tmp_path, [q])
+    st = lib.state(torch.zeros(2, dtype=torch.long), torch.tensor([0.1, 0.37], dtype=torch.float64))
+    assert torch.allclose(st.root_lin_vel, torch.tensor([[1.5, 0, 0]] * 2, dtype=torch.float64), atol=1e-4)
+    assert torch.allclose(st.root_ang_vel, torch.tensor([[0, 0, 0.8]] * 2, dtype=torch.float64), atol=1e-4)
+    assert torch.allclose(st.dof_vel[:, 20], torch.tensor([0.6, 0.6], dtype=torch.float64), atol=1e-4)
+    # MuJoCo's qvel carries the angular velocity in the root's body frame
+    body = quat_rotate(torch.as_tensor(st.root_quat).double().clone(), st.qvel[:, 3:6])
+    assert torch.allclose(body, st.root_ang_vel, atol=1e-6)
+
+
+def test_body_positions_match_mujoco(tmp_path, rng):
+    q = smooth_motion(rng, 8)
+    lib = _library(tmp_path, [q])
+    st = lib.state(torch.zeros(8, dtype=torch.long), torch.arange(8, dtype=torch.float64) / 30)
+    pos, _ = lib.body_poses(st)
+    m = load_character_model()
+    d = mujoco.MjData(m)
+    for i in range(8):
+        d.qpos[:] = st.qpos[i].numpy()
+        mujoco.mj_kinematics(m, d)
+        assert np.allclose(pos[i].numpy(), d.xpos[1:18], atol=1e-9)
+
+
+def test_demo_transitions_use_the_policy_observation(tmp_path, rng):
+    lib = _library(tmp_path, [smooth_motion(rng, 30), smooth_motion(rng, 30)])
+    clips = torch.tensor([0, 1, 1])
+    times = torch.tensor([0.1, 0.2, 0.5], dtype=torch.float64)
+    s, s_next = lib.demo_transitions(clips, 1 / 30, times=times)
+    assert s.shape == s_next.shape == (3, 140)
+    assert torch.allclose(s_next, lib.observations(lib.state(clips, times + 1 / 30)))
+    assert not torch.allclose(s, s_next)
+    # the same observation a simulator gives for that state
+    from padl.env.observations import observe_state
+    from padl.sim import SimConfig, make_simulator
+
+    st = lib.state(clips, times)
+    with make_simulator(SimConfig(num_envs=3)) as sim:
+        sim.reset(torch.arange(3), st.qpos, st.qvel)
+        obs = observe_state(sim.get_state(), lib.obs_indices)
+    assert torch.allclose(obs, s, atol=1e-4)
+
+
+def test_reference_state_init(tmp_path, rng):
+    lib = _library(tmp_path, [smooth_motion(rng, 30)])
+    clips, times, st = lib.reference_state_init(5, torch.Generator().manual_seed(0))
+    assert clips.shape == (5,) and st.qpos.shape == (5, 38) and st.qvel.shape == (5, 37)
+    assert torch.allclose(st.root_quat.norm(dim=-1), torch.ones(5, dtype=torch.float64))
