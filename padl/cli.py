@@ -150,6 +150,77 @@ def _cmd_render_motion(args: argparse.Namespace) -> None:
     _emit(result, args.json)
 
 
+def _read_commands() -> list[str]:
+    return [line.strip() for line in sys.stdin.read().splitlines() if line.strip()]
+
+
+def _cmd_embed_train(args: argparse.Namespace) -> None:
+    from padl.config import apply_overrides, config_to_dict
+    from padl.embedding.model import EmbeddingConfig
+    from padl.embedding.train import train_embedding
+
+    overrides = config_to_dict(apply_overrides(EmbeddingConfig(), args.set)) if args.set else None
+    metrics = train_embedding(
+        Path(args.dataset) if args.dataset else None, Path(args.out), steps=args.steps, seed=args.seed,
+        text_encoder=args.text_encoder, resume=args.resume, overrides=overrides,
+    )
+    metrics.pop("history", None)
+    _emit(metrics, args.json)
+
+
+def _cmd_embed_query(args: argparse.Namespace) -> None:
+    from padl.embedding.space import SkillSpace
+
+    space = SkillSpace.load(args.checkpoint)
+    commands = _read_commands()
+    for command, ranking in zip(commands, space.rank(commands, args.top)):
+        row = {"command": command, "ranking": [{"clip": c, "score": round(s, 6)} for c, s in ranking]}
+        if args.json:
+            print(json.dumps(row))
+        else:
+            print(command + ": " + ", ".join(f"{c} {s:.3f}" for c, s in ranking[:5]))
+
+
+def _cmd_embed_encode(args: argparse.Namespace) -> None:
+    from padl.embedding.space import SkillSpace
+
+    if not args.text.strip():
+        raise PadlError("the text to encode is empty")
+    latent = SkillSpace.load(args.checkpoint).encode_text([args.text])[0]
+    _emit({"latent": [round(float(v), 7) for v in latent]}, args.json)
+
+
+def _cmd_embed_eval(args: argparse.Namespace) -> None:
+    from padl.embedding.features import clip_features
+    from padl.embedding.space import SkillSpace, evaluate
+    from padl.motion.dataset import load_dataset
+    from padl.motion.library import MotionLibrary
+
+    space = SkillSpace.load(args.checkpoint)
+    recorded = space.config.get("dataset")
+    dataset = load_dataset(Path(args.dataset) if args.dataset else (Path(recorded) if recorded else None))
+    captions = {e.id: e.captions for e in dataset.clips}
+    if args.captions:
+        from padl.motion.importers import load_captions
+
+        captions = load_captions(Path(args.captions))
+    unknown = set(captions) - set(space.clip_ids)
+    if unknown:
+        raise PadlError(f"captions name clips the checkpoint does not know: {', '.join(sorted(unknown))}")
+    features = None
+    if space.model is not None:
+        library = MotionLibrary(dataset)
+        features = dict(zip(library.clip_ids, clip_features(library, space.model.cfg.rate)))
+    _emit(evaluate(space, captions, features), args.json)
+
+
+def _cmd_embed_baseline(args: argparse.Namespace) -> None:
+    from padl.embedding.baselines import build_baseline
+
+    result = build_baseline(args.kind, Path(args.dataset) if args.dataset else None, Path(args.out), args.text_encoder)
+    _emit(result, args.json)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="padl", description="Language-directed physics-based character animation (PADL).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -201,6 +272,40 @@ def build_parser() -> argparse.ArgumentParser:
     rm.add_argument("--height", type=_positive_int, default=272)
     rm.add_argument("--json", action="store_true", help="print JSON only")
     rm.set_defaults(func=_cmd_render_motion)
+
+    embed = sub.add_parser("embed", help="skill embedding: motions and language in one space")
+    embed_sub = embed.add_subparsers(dest="embed_command", required=True, parser_class=_Parser)
+    tr = embed_sub.add_parser("train", help="train the motion autoencoder and text head")
+    tr.add_argument("--dataset", help="dataset folder (default: the built-in dataset)")
+    tr.add_argument("--out", required=True, help="run folder (checkpoint)")
+    tr.add_argument("--steps", type=_positive_int, help="total optimisation steps (default 2500)")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--text-encoder", default="minilm", help="minilm, st:/path or clip:/path")
+    tr.add_argument("--resume", action="store_true", help="continue the run in --out")
+    tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override an EmbeddingConfig field")
+    tr.add_argument("--json", action="store_true", help="print JSON only")
+    tr.set_defaults(func=_cmd_embed_train)
+    for name, func, helptext in (("query", _cmd_embed_query, "rank clips for skill commands read from stdin"),
+                                 ("encode", _cmd_embed_encode, "skill latent of one text"),
+                                 ("eval", _cmd_embed_eval, "caption retrieval and reconstruction")):
+        p = embed_sub.add_parser(name, help=helptext)
+        p.add_argument("--checkpoint", help="embedding checkpoint (default: the shipped one)")
+        p.add_argument("--json", action="store_true", help="print JSON only")
+        p.set_defaults(func=func)
+        if name == "query":
+            p.add_argument("--top", type=_positive_int, help="only the K best clips")
+        if name == "encode":
+            p.add_argument("text")
+        if name == "eval":
+            p.add_argument("--dataset", help="dataset folder (default: the checkpoint's)")
+            p.add_argument("--captions", help="YAML of clip id -> captions to evaluate instead (e.g. paraphrases)")
+    bl = embed_sub.add_parser("baseline", help="raw or PCA text-latent baseline checkpoint")
+    bl.add_argument("--kind", required=True, choices=["raw", "pca"])
+    bl.add_argument("--dataset", help="dataset folder (default: the built-in dataset)")
+    bl.add_argument("--out", required=True)
+    bl.add_argument("--text-encoder", default="minilm")
+    bl.add_argument("--json", action="store_true", help="print JSON only")
+    bl.set_defaults(func=_cmd_embed_baseline)
     return parser
 
 

@@ -1,0 +1,45 @@
+kind: autoencoder
+text_encoder: minilm
+dataset: null
+clip_ids:
+- backflip
+- cartwheel
+- crawl
+- dance_a
+- dance_b
+- dance_spin
+- getup_facedown
+- getup_faceup
+- jog
+- jump
+- kick
+- punch
+- roll
+- run
+- sideflip
+- spin
+- spinkick
+- stealthy_walk
+- walk
+- zombie_walk
+feature_dim: 140
+text_dim: 384
+embedding:
+  text_encoder: minilm
+  latent_dim: 128
+  window: 60
+  rate: 30.0
+  d_model: 128
+  heads: 4
+  encoder_layers: 3
+  decoder_layers: 3
+  ff_dim: 256
+  text_hidden: 256
+  align_weight: 0.1
+  batch_size: 32
+  subseq_batch: 32
+  min_subseq: 8
+  lr: 0.0003
+  steps: 2500
+  checkpoint_every: 500
+  seed: 0
