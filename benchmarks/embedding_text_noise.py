@@ -1,4 +1,4 @@
-"""Choose the text-embedding noise of the text head by leave-one-caption-out validation.
+"""Regularising the text head (embedding noise, weight decay): leave-one-caption-out validation.
 
     python benchmarks/embedding_text_noise.py [--checkpoint padl/data/checkpoints/embedding]
 
@@ -30,6 +30,7 @@ def main() -> None:
     parser.add_argument("--checkpoint", default=None)
     parser.add_argument("--noise", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.2, 0.3])
     parser.add_argument("--steps", type=int, default=2500)
+    parser.add_argument("--weight-decay", type=float, nargs="+", default=[0.0])
     args = parser.parse_args()
     space = SkillSpace.load(args.checkpoint)
     dataset = load_dataset()
@@ -40,13 +41,13 @@ def main() -> None:
     clip_latents = space.clip_latents
     captions = [e.captions for e in dataset.clips]
     emb = [space.text_encoder.encode(c) for c in captions]
-    for sigma in args.noise:
+    for sigma, wd in [(s, w) for s in args.noise for w in args.weight_decay]:
         hits1 = hits3 = total = 0
         for fold in range(4):
             g = torch.Generator().manual_seed(fold)
             torch.manual_seed(fold)
             head = TextHead(emb[0].shape[1], space.model.cfg)
-            opt = torch.optim.Adam(head.parameters(), lr=3e-4)
+            opt = torch.optim.AdamW(head.parameters(), lr=3e-4, weight_decay=wd)
             train = [[k for k in range(len(c)) if k != fold % len(c)] for c in captions]
             for _ in range(args.steps):
                 clips = torch.randint(0, len(captions), (32,), generator=g)
@@ -68,7 +69,7 @@ def main() -> None:
                     hits1 += rank < 1
                     hits3 += rank < 3
                     total += 1
-        print(json.dumps({"noise": sigma, "heldout_top1": round(hits1 / total, 4), "heldout_top3": round(hits3 / total, 4),
+        print(json.dumps({"noise": sigma, "weight_decay": wd, "heldout_top1": round(hits1 / total, 4), "heldout_top3": round(hits3 / total, 4),
                           "heldout_captions": total}), flush=True)
 
 

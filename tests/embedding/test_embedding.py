@@ -167,3 +167,14 @@ def test_shipped_checkpoint(minilm):
     top = [r[0][0] for r in space.rank(["walk forward", "do a backflip", "crawl on hands and knees"])]
     assert top == ["walk", "backflip", "crawl"]
     assert metrics["step"] == config["embedding"]["steps"]
+
+
+def test_local_sentence_transformers_folder_and_missing_clip(tmp_path):
+    from padl.embedding.text_encoders import minilm_path
+
+    st = make_text_encoder(f"st:{minilm_path()}")
+    assert st.dim == 384 and st.encode(["hello"]).shape == (1, 384)
+    with pytest.raises(PadlError, match="not a sentence-transformers model folder"):
+        make_text_encoder(f"st:{tmp_path}")
+    with pytest.raises(PadlError, match="open_clip|no checkpoint"):
+        make_text_encoder(f"clip:{tmp_path / 'missing.pt'}")
