@@ -1,0 +1,1 @@
+"""Tasks (facing, location, strike): goal features and pure batched reward functions."""

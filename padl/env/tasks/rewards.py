@@ -1,0 +1,70 @@
+"""Task rewards exactly as PADL states them, as pure batched functions.
+
+All inputs are world-frame tensors with a leading batch dimension N; planar
+quantities are (N, 2) on the ground plane.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor
+
+LOCATION_NEAR = 2.0  # m: inside this radius the location reward is constant
+STRIKE_TIPPED = 0.3  # u* . up below this: the block counts as knocked over
+
+
+def compute_facing_reward(facing_dir: Tensor, target_dir: Tensor) -> Tensor:
+    """r = min(d . d*, 0.5). facing_dir (N,2) the character's facing on the floor (unit),
+    target_dir (N,2) the goal direction (unit) -> (N,)."""
+    return torch.clamp((facing_dir * target_dir).sum(-1), max=0.5)
+
+
+def compute_heading_velocity_terms(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    """Distance to the target and the root velocity along / across the direction to it.
+    root_pos, root_vel, target_pos (N,2) -> distance (N,), v_proj (N,), v_perp (N,) >= 0."""
+    delta = target_pos - root_pos
+    dist = delta.norm(dim=-1)
+    direction = delta / dist.clamp_min(1e-6)[:, None]
+    v_proj = (root_vel * direction).sum(-1)
+    v_perp = (root_vel - v_proj[:, None] * direction).norm(dim=-1)
+    return dist, v_proj, v_perp
+
+
+def compute_approach_rewards(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    """r_pos = exp(-0.25 |x* - x|^2); r_vel = exp(-0.25 (max(0.5 - v_proj, 0) + 0.1 v_perp)).
+    (N,2) each -> r_pos (N,), r_vel (N,), distance (N,)."""
+    dist, v_proj, v_perp = compute_heading_velocity_terms(root_pos, root_vel, target_pos)
+    r_pos = torch.exp(-0.25 * dist**2)
+    r_vel = torch.exp(-0.25 * (torch.clamp(0.5 - v_proj, min=0.0) + 0.1 * v_perp))
+    return r_pos, r_vel, dist
+
+
+def compute_location_reward(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor) -> Tensor:
+    """r = 0.2 r_pos + 0.8 r_vel while |x* - x| > 2 m, else 0.8. (N,2) each -> (N,)."""
+    r_pos, r_vel, dist = compute_approach_rewards(root_pos, root_vel, target_pos)
+    return torch.where(dist > LOCATION_NEAR, 0.2 * r_pos + 0.8 * r_vel, torch.full_like(dist, 0.8))
+
+
+def compute_block_up(block_quat: Tensor) -> Tensor:
+    """u* . up: the z component of the block's local up axis in the world. (N,4) -> (N,)."""
+    x, y = block_quat[..., 1], block_quat[..., 2]
+    return 1.0 - 2.0 * (x * x + y * y)  # the (z, z) entry of the block's rotation matrix
+
+
+def compute_strike_reward(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor, block_quat: Tensor) -> Tensor:
+    """r = 0.2 r_pos + 0.8 r_vel + 0.8 r_knock while u* . up >= 0.3, else 1.4;
+    r_knock = 1 - u* . up. root_pos, root_vel, target_pos (N,2), block_quat (N,4) -> (N,)."""
+    r_pos, r_vel, _ = compute_approach_rewards(root_pos, root_vel, target_pos)
+    up = compute_block_up(block_quat)
+    standing = 0.2 * r_pos + 0.8 * r_vel + 0.8 * (1.0 - up)
+    return torch.where(up >= STRIKE_TIPPED, standing, torch.full_like(up, 1.4))
+
+
+def update_task_weight(weight: float, mean_task_reward: float, target: float, gain: float,
+                       low: float = 0.5, high: float = 3.0, eps: float = 1e-4) -> float:
+    """Adaptive lambda_task after an epoch:
+    lambda <- exp(log lambda + k_p (log(r_target + eps) - log(mean r_task + eps))), clamped."""
+    log_w = math.log(weight) + gain * (math.log(target + eps) - math.log(max(mean_task_reward, 0.0) + eps))
+    return float(min(max(math.exp(log_w), low), high))

@@ -1,0 +1,1 @@
+"""PADL stage 2: PPO with a joint skill discriminator."""

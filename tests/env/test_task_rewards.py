@@ -1,0 +1,70 @@
+import math
+
+import pytest
+import torch
+
+from padl.env.tasks.rewards import (
+    compute_approach_rewards,
+    compute_block_up,
+    compute_facing_reward,
+    compute_location_reward,
+    compute_strike_reward,
+    update_task_weight,
+)
+
+
+def t(*rows):
+    return torch.tensor(rows, dtype=torch.float64)
+
+
+def test_facing_reward_by_hand():
+    target = t([1.0, 0.0], [1.0, 0.0], [0.0, 1.0])
+    facing = t([1.0, 0.0], [math.cos(1.2), math.sin(1.2)], [0.0, -1.0])
+    r = compute_facing_reward(facing, target)
+    assert r.tolist() == pytest.approx([0.5, math.cos(1.2), -1.0])
+
+
+def test_approach_terms_by_hand():
+    pos = t([0.0, 0.0])
+    target = t([3.0, 4.0])  # 5 m away, direction (0.6, 0.8)
+    vel = t([1.0, 0.0])  # v_proj = 0.6, v_perp = 0.8
+    r_pos, r_vel, dist = compute_approach_rewards(pos, vel, target)
+    assert dist.item() == pytest.approx(5.0)
+    assert r_pos.item() == pytest.approx(math.exp(-0.25 * 25))
+    assert r_vel.item() == pytest.approx(math.exp(-0.25 * (0.0 + 0.1 * 0.8)))
+    slow = compute_approach_rewards(pos, t([0.3, 0.4]), target)[1]  # v_proj = 0.5 exactly
+    assert slow.item() == pytest.approx(1.0)
+    back = compute_approach_rewards(pos, t([-0.6, -0.8]), target)[1]  # v_proj = -1
+    assert back.item() == pytest.approx(math.exp(-0.25 * 1.5))
+
+
+def test_location_reward_far_and_near():
+    far = compute_location_reward(t([0.0, 0.0]), t([1.0, 0.0]), t([3.0, 4.0]))
+    expected = 0.2 * math.exp(-0.25 * 25) + 0.8 * math.exp(-0.25 * 0.08)
+    assert far.item() == pytest.approx(expected)
+    near = compute_location_reward(t([0.0, 0.0], [0.0, 0.0]), t([0.0, 0.0], [5.0, 5.0]), t([1.5, 0.0], [0.0, 1.99]))
+    assert near.tolist() == pytest.approx([0.8, 0.8])
+
+
+def test_block_up_and_strike_reward():
+    upright = t([1.0, 0.0, 0.0, 0.0])
+    tilted = t([math.cos(0.3), math.sin(0.3), 0.0, 0.0])  # 0.6 rad about x
+    fallen = t([math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0])  # 90 deg about y
+    ups = compute_block_up(torch.cat((upright, tilted, fallen)).view(3, 4))
+    assert ups.tolist() == pytest.approx([1.0, math.cos(0.6), 0.0], abs=1e-12)
+    pos, vel, target = t([0.0, 0.0]), t([0.0, 0.0]), t([1.0, 0.0])
+    r_pos, r_vel = math.exp(-0.25), math.exp(-0.25 * 0.5)
+    r = compute_strike_reward(pos.expand(3, 2), vel.expand(3, 2), target.expand(3, 2), torch.cat((upright, tilted, fallen)).view(3, 4))
+    assert r[0].item() == pytest.approx(0.2 * r_pos + 0.8 * r_vel)
+    assert r[1].item() == pytest.approx(0.2 * r_pos + 0.8 * r_vel + 0.8 * (1 - math.cos(0.6)))
+    assert r[2].item() == pytest.approx(1.4)
+
+
+def test_adaptive_task_weight_by_hand():
+    # reward below target -> weight grows; above -> shrinks; always within [0.5, 3]
+    w = update_task_weight(1.0, mean_task_reward=0.05, target=0.15, gain=0.5)
+    assert w == pytest.approx(math.exp(0.5 * (math.log(0.15 + 1e-4) - math.log(0.05 + 1e-4))))
+    assert update_task_weight(3.0, 0.01, 0.15, 1.0) == 3.0
+    assert update_task_weight(1.0, 0.9, 0.3, 0.5) < 1.0
+    assert update_task_weight(0.6, 5.0, 0.15, 1.0) == 0.5
+    assert update_task_weight(2.0, 0.15, 0.15, 1.0) == pytest.approx(2.0)

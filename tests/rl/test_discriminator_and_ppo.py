@@ -1,0 +1,80 @@
+import math
+
+import pytest
+import torch
+
+from padl.rl.discriminator import JointDiscriminator, discriminator_loss, skill_reward
+from padl.rl.ppo_math import compute_gae, ppo_policy_loss, value_loss
+
+
+def test_discriminator_loss_terms_on_known_logits():
+    x = torch.tensor([[1.0, 2.0], [0.5, -1.0]], requires_grad=True)
+    w = torch.tensor([0.3, -0.2])
+    logits_real = x @ w  # [-0.1, 0.35]: gradient w.r.t. x is w for every row
+    logits_policy = torch.tensor([0.0, 2.0])
+    logits_other = torch.tensor([-1.0])
+    loss = discriminator_loss(logits_real, logits_policy, logits_other, (x,), w_d=0.8, w_gp=5.0)
+    sig = lambda v: 1 / (1 + math.exp(-v))  # noqa: E731
+    real = -(math.log(sig(-0.1)) + math.log(sig(0.35))) / 2
+    policy = -(math.log(1 - sig(0.0)) + math.log(1 - sig(2.0))) / 2
+    other = -math.log(1 - sig(-1.0))
+    penalty = 0.3**2 + 0.2**2
+    assert loss.real.item() == pytest.approx(real)
+    assert loss.policy.item() == pytest.approx(policy)
+    assert loss.other.item() == pytest.approx(other)
+    assert loss.grad_penalty.item() == pytest.approx(penalty)
+    assert loss.total.item() == pytest.approx(real + 0.8 * policy + 0.2 * other + 5.0 * penalty)
+    loss.total.backward()  # the penalty is differentiable (create_graph)
+    assert x.grad is not None
+
+
+def test_skill_reward():
+    logits = torch.tensor([0.0, 20.0, -20.0])
+    r = skill_reward(logits)
+    assert r[0].item() == pytest.approx(math.log(2.0))
+    assert r[1].item() == pytest.approx(-math.log(1e-4))  # clamped at 1 - D = 1e-4
+    assert r[2].item() == pytest.approx(-math.log(1 - 1 / (1 + math.exp(20))), abs=1e-8)
+
+
+def test_joint_discriminator_learns_to_separate():
+    torch.manual_seed(0)
+    disc = JointDiscriminator(obs_dim=4, latent_dim=2, hidden=(32,))
+    opt = torch.optim.Adam(disc.parameters(), lr=1e-2)
+    z = torch.nn.functional.normalize(torch.randn(64, 2), dim=-1)
+    for _ in range(200):
+        s_real = torch.randn(64, 4) + 2.0
+        s_fake = torch.randn(64, 4) - 2.0
+        s, s2 = s_real.clone().requires_grad_(True), (s_real + 0.1).requires_grad_(True)
+        loss = discriminator_loss(disc(s, s2, z), disc(s_fake, s_fake, z), disc(s_fake[:8], s_fake[:8], z[:8]),
+                                  (s, s2), w_d=0.5, w_gp=0.1)
+        opt.zero_grad()
+        loss.total.backward()
+        opt.step()
+    real_r = skill_reward(disc(s_real, s_real + 0.1, z)).mean()
+    fake_r = skill_reward(disc(s_fake, s_fake, z)).mean()
+    assert real_r > fake_r + 1.0
+
+
+def test_gae_against_a_hand_computation():
+    g, lam = 0.9, 0.8
+    r = torch.tensor([[1.0], [0.0], [2.0]])
+    v = torch.tensor([[0.5], [1.0], [0.2]])
+    nv = torch.tensor([[1.0], [0.2], [3.0]])  # V(s_{t+1})
+    d = torch.tensor([[0.0], [1.0], [0.0]])  # the episode ends after step 1
+    adv, ret = compute_gae(r, v, d, nv, g, lam)
+    d2 = 2.0 + g * 3.0 - 0.2
+    d1 = 0.0 - 1.0  # terminal: no bootstrap
+    d0 = 1.0 + g * 1.0 - 0.5
+    expected = [d0 + g * lam * d1, d1, d2]
+    assert adv[:, 0].tolist() == pytest.approx(expected)
+    assert torch.allclose(ret, adv + v)
+
+
+def test_ppo_losses_by_hand():
+    old = torch.log(torch.tensor([0.5, 0.5, 0.5]))
+    new = torch.log(torch.tensor([0.75, 0.25, 0.5]))  # ratios 1.5, 0.5, 1.0
+    adv = torch.tensor([1.0, -2.0, 3.0])
+    loss = ppo_policy_loss(new, old, adv, clip=0.2)
+    # min(1.5*1, 1.2*1) = 1.2; min(0.5*-2, 0.8*-2) = -1.6; 3
+    assert loss.item() == pytest.approx(-(1.2 - 1.6 + 3.0) / 3)
+    assert value_loss(torch.tensor([1.0, 2.0]), torch.tensor([0.0, 4.0])).item() == pytest.approx(0.5 * (1 + 4) / 2)
