@@ -1,0 +1,61 @@
+"""Policy, value and discriminator MLPs (separate networks, ReLU), with size presets."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+from torch import Tensor, nn
+
+PRESETS: dict[str, tuple[int, ...]] = {
+    "paper": (1024, 1024, 512),
+    "cpu": (256, 256),
+}
+
+
+@dataclass
+class NetworkConfig:
+    preset: str = "cpu"
+    discriminator_hidden: tuple[int, ...] = field(default_factory=lambda: (256, 256))
+    log_std: float = -1.0  # initial (or fixed) log standard deviation of the actions
+    learn_std: bool = False
+
+    @property
+    def hidden(self) -> tuple[int, ...]:
+        return PRESETS[self.preset]
+
+
+def mlp(inputs: int, hidden: tuple[int, ...], outputs: int) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    width = inputs
+    for h in hidden:
+        layers += [nn.Linear(width, h), nn.ReLU()]
+        width = h
+    layers.append(nn.Linear(width, outputs))
+    return nn.Sequential(*layers)
+
+
+class GaussianPolicy(nn.Module):
+    """pi(a | s, g, z): a diagonal Gaussian whose mean comes from an MLP."""
+
+    def __init__(self, obs_dim: int, action_dim: int, cfg: NetworkConfig):
+        super().__init__()
+        self.mean = mlp(obs_dim, cfg.hidden, action_dim)
+        nn.init.uniform_(self.mean[-1].weight, -0.01, 0.01)  # start near the default pose
+        nn.init.zeros_(self.mean[-1].bias)
+        self.log_std = nn.Parameter(torch.full((action_dim,), cfg.log_std), requires_grad=cfg.learn_std)
+
+    def distribution(self, obs: Tensor) -> torch.distributions.Normal:
+        return torch.distributions.Normal(self.mean(obs), self.log_std.exp().expand(obs.shape[0], -1))
+
+    def log_prob(self, obs: Tensor, actions: Tensor) -> Tensor:
+        return self.distribution(obs).log_prob(actions).sum(-1)
+
+
+class ValueNet(nn.Module):
+    def __init__(self, obs_dim: int, cfg: NetworkConfig):
+        super().__init__()
+        self.net = mlp(obs_dim, cfg.hidden, 1)
+
+    def forward(self, obs: Tensor) -> Tensor:
+        return self.net(obs).squeeze(-1)
