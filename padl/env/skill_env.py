@@ -1,0 +1,108 @@
+"""The PADL environment: pi(a | s, g, z) on `padl.sim`.
+
+Observation = character observation (140) + task goal + skill latent z. Each
+episode an environment draws a clip (by dataset weight); z is that clip's
+motion latent, the clip supplies the discriminator's positives, and (with
+probability `rsi_prob`) the episode starts from a random state of it
+(reference-state initialisation); otherwise from the standing pose. Episodes end
+on a fall (a non-foot body on the floor, or the pelvis below `fall_height`) and
+are truncated after `episode_s` seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from padl.character.layout import QPOS_SIZE, default_qpos
+from padl.env.actions import action_to_pd_targets, make_action_mapping
+from padl.env.humanoid_env import compute_fallen
+from padl.env.observations import observation_indices, observation_size, observe_state
+from padl.motion.library import MotionLibrary
+from padl.sim.base import Simulator, SimState
+
+
+@dataclass
+class SkillEnvConfig:
+    episode_s: float = 10.0
+    rsi_prob: float = 0.9
+    fall_height: float = 0.3
+    fall_on_contact: bool = True
+
+
+@dataclass
+class SkillStep:
+    obs: Tensor  # (N, obs_size) next policy input (after resets)
+    char_obs_prev: Tensor  # (N, 140) s
+    char_obs_next: Tensor  # (N, 140) s' before any reset
+    clips: Tensor  # (N,) clip of each environment during this step
+    latents: Tensor  # (N, D) z during this step
+    terminated: Tensor  # (N,) bool: fell
+    truncated: Tensor  # (N,) bool: reached the episode length
+    state: SimState  # before resets
+
+
+class SkillEnv:
+    def __init__(self, sim: Simulator, library: MotionLibrary, clip_latents: Tensor,
+                 config: SkillEnvConfig | None = None, generator: torch.Generator | None = None):
+        if clip_latents.shape[0] != library.num_clips:
+            raise ValueError("one latent per library clip is needed")
+        self.sim, self.library, self.config = sim, library, config or SkillEnvConfig()
+        self.generator = generator or torch.Generator().manual_seed(0)
+        self.clip_latents = clip_latents.float()
+        self.num_envs = sim.num_envs
+        self.actions = make_action_mapping(sim.layout)
+        self.action_size = self.actions.size
+        self.obs_indices = observation_indices(sim.layout)
+        self.char_obs_size = observation_size(self.obs_indices, sim.layout.num_dofs)
+        self.latent_dim = int(clip_latents.shape[1])
+        self.obs_size = self.char_obs_size + self.latent_dim
+        self.max_steps = max(1, round(self.config.episode_s / sim.control_dt))
+        non_foot = torch.ones(len(sim.layout.body_names), dtype=torch.bool)
+        non_foot[torch.as_tensor(sim.layout.foot_bodies)] = False
+        self._non_foot = non_foot
+        self.clips = torch.zeros(self.num_envs, dtype=torch.long)
+        self.steps = torch.zeros(self.num_envs, dtype=torch.long)
+        self._standing = torch.as_tensor(default_qpos(), dtype=torch.float64)
+        self._char_obs = torch.zeros(self.num_envs, self.char_obs_size)
+
+    def _policy_obs(self, char_obs: Tensor) -> Tensor:
+        return torch.cat((char_obs, self.clip_latents[self.clips]), dim=-1)
+
+    def _reset_envs(self, ids: Tensor) -> None:
+        m = ids.numel()
+        if m == 0:
+            return
+        clips = self.library.sample_clips(m, self.generator)
+        _, _, ref = self.library.reference_state_init(m, self.generator, clips)
+        rsi = torch.rand(m, generator=self.generator) < self.config.rsi_prob
+        qpos = torch.where(rsi[:, None], ref.qpos, self._standing.expand(m, QPOS_SIZE))
+        qvel = torch.where(rsi[:, None], ref.qvel, torch.zeros_like(ref.qvel))
+        self.sim.reset(ids, qpos, qvel)
+        self.clips[ids] = clips
+        self.steps[ids] = 0
+
+    def reset(self) -> Tensor:
+        self._reset_envs(torch.arange(self.num_envs))
+        self._char_obs = observe_state(self.sim.get_state(), self.obs_indices)
+        return self._policy_obs(self._char_obs)
+
+    @torch.no_grad()
+    def step(self, actions: Tensor) -> SkillStep:
+        prev_obs, clips, latents = self._char_obs, self.clips.clone(), self.clip_latents[self.clips]
+        self.sim.step(action_to_pd_targets(actions, self.actions))
+        state = self.sim.get_state()
+        next_obs = observe_state(state, self.obs_indices)
+        self.steps += 1
+        terminated = compute_fallen(state.root_pos[:, 2], state.body_contact, self._non_foot,
+                                    self.config.fall_height, self.config.fall_on_contact)
+        truncated = (self.steps >= self.max_steps) & ~terminated
+        done = terminated | truncated
+        char_obs = next_obs
+        if done.any():
+            self._reset_envs(done.nonzero()[:, 0])
+            char_obs = observe_state(self.sim.get_state(), self.obs_indices)
+        self._char_obs = char_obs
+        return SkillStep(self._policy_obs(char_obs), prev_obs, next_obs, clips, latents, terminated, truncated, state)
