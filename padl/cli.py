@@ -221,6 +221,41 @@ def _cmd_embed_baseline(args: argparse.Namespace) -> None:
     _emit(result, args.json)
 
 
+def _cmd_train(args: argparse.Namespace) -> None:
+    import torch
+
+    from padl.config import apply_overrides
+    from padl.embedding.checkpoint import read_checkpoint
+    from padl.embedding.space import default_checkpoint_dir
+    from padl.env.skill_env import SkillEnv
+    from padl.motion.dataset import load_dataset
+    from padl.motion.library import MotionLibrary
+    from padl.rl.networks import NetworkConfig
+    from padl.rl.trainer import TrainConfig, train_skill
+    from padl.sim import SimConfig, make_simulator
+
+    if args.task != "skill":
+        raise PadlError(f"--task {args.task}: only the skill task is implemented so far")
+    if args.resume or args.init:
+        raise PadlError("--resume and --init are not implemented yet")
+    out = Path(args.out)
+    if (out / "model.pt").exists():
+        raise PadlError(f"{out} already holds a run")
+    cfg = TrainConfig(task=args.task, num_envs=args.num_envs, samples=args.samples, seed=args.seed,
+                      network=NetworkConfig(preset=args.preset))
+    cfg = apply_overrides(cfg, args.set)
+    torch.set_num_threads(1)
+    latents = read_checkpoint(Path(args.embedding) if args.embedding else default_checkpoint_dir())[1]["clip_latents"]
+    library = MotionLibrary(load_dataset(Path(args.dataset) if args.dataset else None))
+    if latents.shape[0] != library.num_clips:
+        raise PadlError("the embedding checkpoint and the dataset have different clips")
+    with make_simulator(SimConfig(num_envs=cfg.num_envs)) as sim:
+        env = SkillEnv(sim, library, latents, cfg.env, torch.Generator().manual_seed(cfg.seed))
+        metrics = train_skill(env, cfg, out)
+    metrics.pop("history", None)
+    _emit(metrics, args.json)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="padl", description="Language-directed physics-based character animation (PADL).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -306,6 +341,21 @@ def build_parser() -> argparse.ArgumentParser:
     bl.add_argument("--text-encoder", default="minilm")
     bl.add_argument("--json", action="store_true", help="print JSON only")
     bl.set_defaults(func=_cmd_embed_baseline)
+
+    train = sub.add_parser("train", help="train a policy with PPO and the joint skill discriminator")
+    train.add_argument("--task", required=True, choices=["skill", "facing", "location", "strike"])
+    train.add_argument("--out", required=True, help="run folder")
+    train.add_argument("--dataset", help="dataset folder (default: the built-in dataset)")
+    train.add_argument("--embedding", help="embedding checkpoint (default: the shipped one)")
+    train.add_argument("--samples", type=_positive_int, default=1_000_000, help="total control samples")
+    train.add_argument("--num-envs", type=_positive_int, default=64)
+    train.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
+    train.add_argument("--init", help="warm-start from another run (not implemented yet)")
+    train.add_argument("--resume", action="store_true", help="continue the run in --out (not implemented yet)")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a TrainConfig field")
+    train.add_argument("--json", action="store_true", help="print JSON only")
+    train.set_defaults(func=_cmd_train)
     return parser
 
 

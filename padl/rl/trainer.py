@@ -1,0 +1,193 @@
+"""PPO with the joint skill discriminator (PADL stage 2), skill task.
+
+One iteration: `horizon` control steps of every environment; skill rewards from
+the discriminator; GAE; `epochs` passes of PPO over shuffled minibatches; the
+discriminator trained on the same minibatch schedule with real transitions of
+each sample's clip, the policy's transitions, and transitions of other clips
+paired with the sample's z.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+from torch import Tensor
+
+from padl.config import config_to_dict
+from padl.embedding.checkpoint import write_checkpoint
+from padl.env.skill_env import SkillEnv, SkillEnvConfig
+from padl.rl.discriminator import JointDiscriminator, discriminator_loss, skill_reward
+from padl.rl.networks import GaussianPolicy, NetworkConfig, ValueNet
+from padl.rl.normalizer import RunningNormalizer
+from padl.rl.ppo_math import compute_gae, ppo_policy_loss, value_loss
+
+
+@dataclass
+class PPOConfig:
+    horizon: int = 32
+    epochs: int = 4
+    minibatches: int = 4
+    lr: float = 2e-5
+    disc_lr: float = 1e-4
+    clip: float = 0.2
+    gamma: float = 0.99
+    lam: float = 0.95
+    value_coef: float = 1.0
+    w_d: float = 0.5  # weight of the policy's transitions among the negatives
+    w_gp: float = 5.0
+    grad_clip: float = 1.0
+
+
+@dataclass
+class TrainConfig:
+    task: str = "skill"
+    num_envs: int = 64
+    samples: int = 1_000_000
+    seed: int = 0
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    env: SkillEnvConfig = field(default_factory=SkillEnvConfig)
+
+
+class SkillTrainer:
+    def __init__(self, env: SkillEnv, cfg: TrainConfig):
+        self.env, self.cfg = env, cfg
+        torch.manual_seed(cfg.seed)
+        obs, act, lat = env.obs_size, env.action_size, env.latent_dim
+        self.obs_norm = RunningNormalizer(obs)
+        self.disc_norm = RunningNormalizer(env.char_obs_size)
+        self.policy = GaussianPolicy(obs, act, cfg.network)
+        self.value = ValueNet(obs, cfg.network)
+        self.disc = JointDiscriminator(env.char_obs_size, lat, tuple(cfg.network.discriminator_hidden))
+        params = [p for p in list(self.policy.parameters()) + list(self.value.parameters()) if p.requires_grad]
+        self.optimizer = torch.optim.Adam(params, lr=cfg.ppo.lr)
+        self.disc_optimizer = torch.optim.Adam(self.disc.parameters(), lr=cfg.ppo.disc_lr)
+        self.samples = 0
+        self.iteration = 0
+        self.obs = env.reset()
+        self.episode_len = torch.zeros(env.num_envs)
+        self.finished_lengths: list[float] = []
+
+    @torch.no_grad()
+    def rollout(self) -> dict[str, Tensor]:
+        env, h = self.env, self.cfg.ppo.horizon
+        buf: dict[str, list[Tensor]] = {k: [] for k in
+                                        ("obs", "actions", "logp", "values", "next_values", "s", "s2", "z", "clips", "done")}
+        for _ in range(h):
+            self.obs_norm.update(self.obs)
+            x = self.obs_norm(self.obs)
+            dist = self.policy.distribution(x)
+            actions = dist.sample()
+            step = env.step(actions)
+            pre_reset_obs = torch.cat((step.char_obs_next, step.latents), dim=-1)
+            buf["obs"].append(x)
+            buf["actions"].append(actions)
+            buf["logp"].append(dist.log_prob(actions).sum(-1))
+            buf["values"].append(self.value(x))
+            buf["next_values"].append(self.value(self.obs_norm(pre_reset_obs)))
+            buf["s"].append(step.char_obs_prev)
+            buf["s2"].append(step.char_obs_next)
+            buf["z"].append(step.latents)
+            buf["clips"].append(step.clips)
+            buf["done"].append(step.terminated)  # truncations bootstrap from next_values
+            self.episode_len += 1
+            ended = step.terminated | step.truncated
+            self.finished_lengths += self.episode_len[ended].tolist()
+            self.episode_len[ended] = 0
+            self.obs = step.obs
+        out = {k: torch.stack(v) for k, v in buf.items()}
+        flat = lambda t: t.reshape(-1, *t.shape[2:])  # noqa: E731
+        s, s2, z = flat(out["s"]), flat(out["s2"]), flat(out["z"])
+        self.disc_norm.update(s)
+        reward = skill_reward(self.disc(self.disc_norm(s), self.disc_norm(s2), z)).view(h, -1)
+        adv, ret = compute_gae(reward, out["values"], out["done"].float(), out["next_values"],
+                               self.cfg.ppo.gamma, self.cfg.ppo.lam)
+        self.samples += h * env.num_envs
+        return {"obs": flat(out["obs"]), "actions": flat(out["actions"]), "logp": flat(out["logp"]),
+                "adv": flat(adv), "ret": flat(ret), "s": s, "s2": s2, "z": z, "clips": flat(out["clips"]),
+                "reward": reward}
+
+    def update(self, batch: dict[str, Tensor]) -> dict[str, float]:
+        p = self.cfg.ppo
+        n = batch["obs"].shape[0]
+        adv = (batch["adv"] - batch["adv"].mean()) / (batch["adv"].std() + 1e-8)
+        lib, dt = self.env.library, self.env.sim.control_dt
+        stats = {"policy_loss": 0.0, "value_loss": 0.0, "disc_loss": 0.0}
+        count = 0
+        for _ in range(p.epochs):
+            for idx in torch.randperm(n).chunk(p.minibatches):
+                logp = self.policy.log_prob(batch["obs"][idx], batch["actions"][idx])
+                pl = ppo_policy_loss(logp, batch["logp"][idx], adv[idx], p.clip)
+                vl = value_loss(self.value(batch["obs"][idx]), batch["ret"][idx])
+                self.optimizer.zero_grad(set_to_none=True)
+                (pl + p.value_coef * vl).backward()
+                torch.nn.utils.clip_grad_norm_(list(self.policy.parameters()) + list(self.value.parameters()), p.grad_clip)
+                self.optimizer.step()
+                # discriminator: real = the sample's own clip; other = a different clip with the same z
+                clips, z = batch["clips"][idx], batch["z"][idx]
+                real_s, real_s2 = lib.demo_transitions(clips, dt, self.env.generator)
+                other = (clips + torch.randint(1, lib.num_clips, clips.shape, generator=self.env.generator)) % lib.num_clips
+                oth_s, oth_s2 = lib.demo_transitions(other, dt, self.env.generator)
+                rs = self.disc_norm(real_s).requires_grad_(True)
+                rs2 = self.disc_norm(real_s2).requires_grad_(True)
+                loss = discriminator_loss(
+                    self.disc(rs, rs2, z),
+                    self.disc(self.disc_norm(batch["s"][idx]), self.disc_norm(batch["s2"][idx]), z),
+                    self.disc(self.disc_norm(oth_s), self.disc_norm(oth_s2), z) if lib.num_clips > 1 else z.new_zeros(0),
+                    (rs, rs2), p.w_d, p.w_gp,
+                )
+                self.disc_optimizer.zero_grad(set_to_none=True)
+                loss.total.backward()
+                self.disc_optimizer.step()
+                stats["policy_loss"] += pl.item()
+                stats["value_loss"] += vl.item()
+                stats["disc_loss"] += loss.total.item()
+                count += 1
+        self.iteration += 1
+        return {k: v / count for k, v in stats.items()}
+
+    def state_tensors(self) -> dict:
+        return {
+            "policy": self.policy.state_dict(), "value": self.value.state_dict(), "discriminator": self.disc.state_dict(),
+            "obs_norm": self.obs_norm.state_dict(), "disc_norm": self.disc_norm.state_dict(),
+            "optimizer": self.optimizer.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict(),
+            "samples": torch.tensor(self.samples), "iteration": torch.tensor(self.iteration),
+        }
+
+    def save(self, out: Path, metrics: dict) -> None:
+        write_checkpoint(out, {"train": config_to_dict(self.cfg)}, self.state_tensors(), metrics)
+
+
+def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = True) -> dict:
+    """Train until `cfg.samples` control samples; checkpoint at the end (and every ~5 minutes)."""
+    from tqdm import tqdm
+
+    trainer = SkillTrainer(env, cfg)
+    history: list[dict] = []
+    start = last_save = time.perf_counter()
+    bar = tqdm(total=cfg.samples, unit="sample", desc="train skill", disable=not progress)
+    while trainer.samples < cfg.samples:
+        batch = trainer.rollout()
+        stats = trainer.update(batch)
+        lengths = trainer.finished_lengths[-200:]
+        row = {"samples": trainer.samples, "skill_reward": round(batch["reward"].mean().item(), 4),
+               "episode_steps": round(sum(lengths) / len(lengths), 2) if lengths else None,
+               **{k: round(v, 5) for k, v in stats.items()}}
+        history.append(row)
+        bar.update(batch["reward"].numel())
+        bar.set_postfix(r_skill=row["skill_reward"], ep=row["episode_steps"],
+                        sps=int(trainer.samples / (time.perf_counter() - start)))
+        if time.perf_counter() - last_save > 300:
+            trainer.save(out, {"history": history})
+            last_save = time.perf_counter()
+    bar.close()
+    wall = time.perf_counter() - start
+    metrics = {"samples": trainer.samples, "wall_s": round(wall, 1),
+               "samples_per_s": round(trainer.samples / wall, 1), "history": history}
+    trainer.save(out, metrics)
+    (out / "history.jsonl").write_text("".join(json.dumps(r) + "\n" for r in history))
+    return metrics

@@ -1,0 +1,45 @@
+import torch
+
+from padl.embedding.checkpoint import read_checkpoint
+from padl.embedding.space import default_checkpoint_dir
+from padl.env.skill_env import SkillEnv, SkillEnvConfig
+from padl.motion.dataset import load_dataset
+from padl.motion.library import MotionLibrary
+from padl.rl.networks import NetworkConfig
+from padl.rl.trainer import PPOConfig, SkillTrainer, TrainConfig, train_skill
+from padl.sim import SimConfig, make_simulator
+
+
+def test_a_few_skill_iterations_write_a_loadable_checkpoint(tmp_path):
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(num_envs=4, samples=4 * 8 * 3, ppo=PPOConfig(horizon=8, epochs=2, minibatches=2),
+                      network=NetworkConfig(discriminator_hidden=(64,)))
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        env = SkillEnv(sim, MotionLibrary(load_dataset()), latents, SkillEnvConfig(), torch.Generator().manual_seed(0))
+        metrics = train_skill(env, cfg, tmp_path / "run", progress=False)
+    assert metrics["samples"] == 96 and len(metrics["history"]) == 3
+    assert all(torch.isfinite(torch.tensor(r["disc_loss"])) for r in metrics["history"])
+    config, tensors, saved = read_checkpoint(tmp_path / "run")
+    assert config["train"]["num_envs"] == 4 and int(tensors["samples"]) == 96
+    assert set(tensors) >= {"policy", "value", "discriminator", "obs_norm", "optimizer"}
+    assert (tmp_path / "run" / "history.jsonl").read_text().count("\n") == 3
+
+
+def test_discriminator_reward_rises_on_the_reference_motion():
+    """Training the discriminator separates real clip transitions from the policy's."""
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(num_envs=4, ppo=PPOConfig(horizon=16, epochs=3, minibatches=2), network=NetworkConfig())
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        env = SkillEnv(sim, MotionLibrary(load_dataset()), latents, SkillEnvConfig(), torch.Generator().manual_seed(1))
+        trainer = SkillTrainer(env, cfg)
+        for _ in range(3):
+            trainer.update(trainer.rollout())
+        batch = trainer.rollout()
+        lib = env.library
+        real_s, real_s2 = lib.demo_transitions(batch["clips"], sim.control_dt, env.generator)
+        with torch.no_grad():
+            d = trainer.disc
+            n = trainer.disc_norm
+            r_real = d(n(real_s), n(real_s2), batch["z"]).mean()
+            r_policy = d(n(batch["s"]), n(batch["s2"]), batch["z"]).mean()
+    assert r_real > r_policy
