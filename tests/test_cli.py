@@ -126,3 +126,9 @@ def test_render_motion_video_and_filmstrip(tmp_path, capsys):
     assert picture.shape[:2] == (64, 6 * 48) and picture.std() > 5
     assert main(["render-motion", "no_such_clip", "--out", str(tmp_path / "x.mp4")]) == 2
     assert "no clip 'no_such_clip'" in capsys.readouterr().err
+
+
+def test_train_rejects_tasks_not_built_yet(tmp_path):
+    res = _run("train", "--task", "strike", "--out", str(tmp_path / "run"))
+    assert res.returncode == 2 and "only the skill task" in res.stderr
+    assert not (tmp_path / "run").exists()
