@@ -18,47 +18,16 @@ import tempfile
 import time
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import torch
 
 from padl.character.kinematics import forward_kinematics, kinematic_tree
 from padl.character.layout import BODY_NAMES, load_character_model
-from padl.character.rotations import quat_to_matrix
+from padl.motion.contact import lowest_body_points
 from padl.motion.dataset import load_dataset
 from padl.motion.importers import import_motions
 
 CONTACT_HEIGHT = 0.02
-
-
-def lowest_points(model, pos, rot) -> np.ndarray:
-    """(T, B) lowest z of each body's geoms."""
-    t = pos.shape[0]
-    low = np.full((t, len(BODY_NAMES)), np.inf)
-    ids = {model.body(b).id: k for k, b in enumerate(BODY_NAMES)}
-    for g in range(model.ngeom):
-        body = int(model.geom_bodyid[g])
-        if body not in ids:
-            continue
-        k = ids[body]
-        grot = rot[:, k] @ quat_to_matrix(torch.as_tensor(model.geom_quat[g]))
-        centre = pos[:, k] + (rot[:, k] @ torch.as_tensor(model.geom_pos[g]))
-        size = model.geom_size[g]
-        axis_z = grot[:, 2, 2].abs().numpy()
-        cz = centre[:, 2].numpy()
-        kind = model.geom_type[g]
-        if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
-            z = cz - size[0]
-        elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-            z = cz - size[1] * axis_z - size[0]
-        elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
-            z = cz - size[1] * axis_z - size[0] * np.sqrt(np.clip(1 - axis_z**2, 0, 1))
-        elif kind == mujoco.mjtGeom.mjGEOM_BOX:
-            z = cz - (grot[:, 2, :].abs().numpy() * size).sum(-1)
-        else:
-            continue
-        low[:, k] = np.minimum(low[:, k], z)
-    return low
 
 
 def main() -> None:
@@ -78,7 +47,7 @@ def main() -> None:
     for entry in dataset.clips:
         clip = dataset.load_clip(entry.id)
         pos, rot = forward_kinematics(torch.as_tensor(clip.qpos, dtype=torch.float64), tree)
-        low = lowest_points(model, pos, rot)
+        low = lowest_body_points(pos, rot).numpy()
         speed = (pos[1:, feet, :2] - pos[:-1, feet, :2]).norm(dim=-1).numpy() * clip.fps  # (T-1, 2)
         contact = low[1:, feet] < CONTACT_HEIGHT
         skate = float(speed[contact].mean()) if contact.any() else 0.0

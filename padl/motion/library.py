@@ -26,6 +26,7 @@ from padl.character.rotations import (
 )
 from padl.env.observations import compute_character_observation, compute_key_points, observation_indices
 from padl.errors import PadlError
+from padl.motion.contact import lowest_body_points
 from padl.motion.dataset import Dataset
 
 
@@ -175,7 +176,13 @@ class MotionLibrary:
         self, n: int, generator: torch.Generator | None = None, clips: Tensor | None = None
     ) -> tuple[Tensor, Tensor, MotionState]:
         """Reference-state initialisation: clips (n,) (sampled by weight unless given), times (n,),
-        and their states (qpos, qvel ready for `Simulator.reset`)."""
+        and their states (qpos, qvel ready for `Simulator.reset`). A state whose body dips
+        below the floor (the get-up clips do) is lifted until its lowest point touches it:
+        starting a simulation inside the floor makes it explode."""
         clips = self.sample_clips(n, generator) if clips is None else torch.as_tensor(clips, dtype=torch.long)
         times = self.sample_times(clips, generator)
-        return clips, times, self.state(clips, times)
+        state = self.state(clips, times)
+        pos, rot = forward_kinematics(state.qpos, self.tree)
+        depth = (-lowest_body_points(pos, rot).amin(dim=1)).clamp(min=0.0)
+        state.qpos[:, 2] += depth
+        return clips, times, state

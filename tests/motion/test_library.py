@@ -106,3 +106,21 @@ def test_reference_state_init(tmp_path, rng):
     clips, times, st = lib.reference_state_init(5, torch.Generator().manual_seed(0))
     assert clips.shape == (5,) and st.qpos.shape == (5, 38) and st.qvel.shape == (5, 37)
     assert torch.allclose(st.root_quat.norm(dim=-1), torch.ones(5, dtype=torch.float64))
+
+
+def test_reference_states_never_start_inside_the_floor():
+    from padl.character.kinematics import forward_kinematics
+    from padl.motion.contact import lowest_body_points
+
+    lib = MotionLibrary(load_dataset())
+    clips = torch.full((64,), lib.index("getup_faceup"), dtype=torch.long)
+    _, times, st = lib.reference_state_init(64, torch.Generator().manual_seed(0), clips)
+    raw = lib.state(clips, times)
+    pos, rot = forward_kinematics(st.qpos, lib.tree)
+    low = lowest_body_points(pos, rot).amin(dim=1)
+    assert low.min() > -1e-9
+    raw_low = lowest_body_points(*forward_kinematics(raw.qpos, lib.tree)).amin(dim=1)
+    assert raw_low.min() < -0.05  # the clip itself dips into the floor
+    lifted = raw_low < 0
+    assert torch.allclose(low[lifted], torch.zeros(int(lifted.sum()), dtype=low.dtype), atol=1e-9)
+    assert torch.equal(st.qpos[:, 3:], raw.qpos[:, 3:])  # only the height changed
