@@ -172,6 +172,34 @@ class MotionLibrary:
             times = self.sample_times(clips, generator, end_margin=dt)
         return self.observations(self.state(clips, times)), self.observations(self.state(clips, times + dt))
 
+    def demo_table(self, dt: float) -> tuple[Tensor, Tensor, Tensor]:
+        """Observations of every clip on a grid of step dt, computed once and cached:
+        obs (M, 140), first row of each clip (C,), rows per clip (C,)."""
+        key = round(dt, 9)
+        cache = self.__dict__.setdefault("_demo_tables", {})
+        if key not in cache:
+            rows, counts = [], []
+            for c in range(self.num_clips):
+                times = torch.arange(0.0, float(self.duration[c]) + 1e-9, dt, dtype=torch.float64)
+                rows.append(self.observations(self.state(torch.full((len(times),), c), times)))
+                counts.append(len(times))
+            count = torch.tensor(counts)
+            start = torch.cumsum(torch.cat((torch.zeros(1, dtype=torch.long), count[:-1])), 0)
+            cache[key] = (torch.cat(rows), start, count)
+        return cache[key]
+
+    def sample_demo_transitions(self, clips: Tensor, dt: float, generator: torch.Generator | None = None
+                                ) -> tuple[Tensor, Tensor]:
+        """Like `demo_transitions`, with times on the cached grid of step dt (no kinematics
+        at call time). clips (N,) -> s, s' (N, 140)."""
+        obs, start, count = self.demo_table(dt)
+        clips = torch.as_tensor(clips, dtype=torch.long)
+        span = (count[clips] - 1).clamp(min=1)
+        k = (torch.rand(len(clips), generator=generator) * span).long().clamp(max=span - 1)
+        row = start[clips] + k
+        nxt = torch.minimum(row + 1, start[clips] + count[clips] - 1)
+        return obs[row], obs[nxt]
+
     def reference_state_init(
         self, n: int, generator: torch.Generator | None = None, clips: Tensor | None = None
     ) -> tuple[Tensor, Tensor, MotionState]:

@@ -124,3 +124,16 @@ def test_reference_states_never_start_inside_the_floor():
     lifted = raw_low < 0
     assert torch.allclose(low[lifted], torch.zeros(int(lifted.sum()), dtype=low.dtype), atol=1e-9)
     assert torch.equal(st.qpos[:, 3:], raw.qpos[:, 3:])  # only the height changed
+
+
+def test_cached_demo_table_matches_direct_transitions(tmp_path, rng):
+    lib = _library(tmp_path, [smooth_motion(rng, 20), smooth_motion(rng, 31)])
+    dt = 1 / 30
+    obs, start, count = lib.demo_table(dt)
+    assert count.tolist() == [20, 31] and obs.shape == (51, 140)
+    s, s2 = lib.demo_transitions(torch.tensor([1]), dt, times=torch.tensor([5 * dt], dtype=torch.float64))
+    assert torch.allclose(obs[start[1] + 5], s[0], atol=1e-5) and torch.allclose(obs[start[1] + 6], s2[0], atol=1e-5)
+    a, b = lib.sample_demo_transitions(torch.tensor([0, 1, 1, 0]), dt, torch.Generator().manual_seed(0))
+    rows = [(obs == x).all(-1).nonzero()[0, 0].item() for x in a]
+    assert all(torch.equal(obs[r + 1], y) for r, y in zip(rows, b))
+    assert lib.demo_table(dt)[0] is obs  # cached
