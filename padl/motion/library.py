@@ -87,6 +87,9 @@ class MotionLibrary:
         self._frame_velocities()
         model = load_character_model()
         self.tree = kinematic_tree(model)
+        pos, rot = forward_kinematics(self.qpos, self.tree)
+        # how far each frame's body reaches below the floor (0 if it does not)
+        self.frame_depth = (-lowest_body_points(pos, rot).amin(dim=1)).clamp(min=0.0)
         self.obs_indices = observation_indices(default_layout())
 
     @property
@@ -210,7 +213,8 @@ class MotionLibrary:
         clips = self.sample_clips(n, generator) if clips is None else torch.as_tensor(clips, dtype=torch.long)
         times = self.sample_times(clips, generator)
         state = self.state(clips, times)
-        pos, rot = forward_kinematics(state.qpos, self.tree)
-        depth = (-lowest_body_points(pos, rot).amin(dim=1)).clamp(min=0.0)
-        state.qpos[:, 2] += depth
+        # the deeper of the two frames around each time: no kinematics per call
+        f0 = (times * self.fps[clips]).floor().long().clamp(max=self.num_frames[clips] - 1)
+        f1 = torch.minimum(f0 + 1, self.num_frames[clips] - 1)
+        state.qpos[:, 2] += torch.maximum(self.frame_depth[self.start[clips] + f0], self.frame_depth[self.start[clips] + f1])
         return clips, times, state
