@@ -49,11 +49,11 @@ def bench_sim(num_envs: int, seconds: float, threads: int = 0, seed: int = 0, bl
                     times["env"] += time.perf_counter() - t0
                 resume = sim.save_physics_state()
                 for saved, target in block:
-                    sim.restore_physics_state(saved)
+                    sim.restore_physics_state(saved, read_out=False)
                     t0 = time.perf_counter()
                     sim.step_physics_only(target)
                     times["physics"] += time.perf_counter() - t0
-                sim.restore_physics_state(resume)
+                sim.restore_physics_state(resume, read_out=False)
                 steps["env"] += block_steps
                 steps["physics"] += block_steps
                 bar.update(min(sum(times.values()), 2 * seconds) - bar.n)

@@ -236,14 +236,23 @@ def _cmd_train(args: argparse.Namespace) -> None:
 
     if args.task != "skill":
         raise PadlError(f"--task {args.task}: only the skill task is implemented so far")
-    if args.resume or args.init:
-        raise PadlError("--resume and --init are not implemented yet")
+    if args.init:
+        raise PadlError("--init is not implemented yet")
     out = Path(args.out)
-    if (out / "model.pt").exists():
-        raise PadlError(f"{out} already holds a run")
-    cfg = TrainConfig(task=args.task, num_envs=args.num_envs, samples=args.samples, seed=args.seed,
-                      network=NetworkConfig(preset=args.preset))
-    cfg = apply_overrides(cfg, args.set)
+    if args.resume:
+        from padl.config import config_from_dict
+
+        saved, _, _ = read_checkpoint(out)
+        cfg = config_from_dict(TrainConfig, saved["train"])
+        if cfg.task != args.task:
+            raise PadlError(f"{out} is a {cfg.task} run, not {args.task}")
+        cfg.samples = args.samples
+    else:
+        if (out / "model.pt").exists():
+            raise PadlError(f"{out} already holds a run; use --resume to continue it")
+        cfg = TrainConfig(task=args.task, num_envs=args.num_envs, samples=args.samples, seed=args.seed,
+                          network=NetworkConfig(preset=args.preset))
+        cfg = apply_overrides(cfg, args.set)
     torch.set_num_threads(1)
     latents = read_checkpoint(Path(args.embedding) if args.embedding else default_checkpoint_dir())[1]["clip_latents"]
     library = MotionLibrary(load_dataset(Path(args.dataset) if args.dataset else None))
@@ -251,7 +260,7 @@ def _cmd_train(args: argparse.Namespace) -> None:
         raise PadlError("the embedding checkpoint and the dataset have different clips")
     with make_simulator(SimConfig(num_envs=cfg.num_envs)) as sim:
         env = SkillEnv(sim, library, latents, cfg.env, torch.Generator().manual_seed(cfg.seed))
-        metrics = train_skill(env, cfg, out)
+        metrics = train_skill(env, cfg, out, resume=args.resume)
     metrics.pop("history", None)
     _emit(metrics, args.json)
 
@@ -351,7 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--num-envs", type=_positive_int, default=64)
     train.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
     train.add_argument("--init", help="warm-start from another run (not implemented yet)")
-    train.add_argument("--resume", action="store_true", help="continue the run in --out (not implemented yet)")
+    train.add_argument("--resume", action="store_true", help="continue the run in --out up to --samples")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a TrainConfig field")
     train.add_argument("--json", action="store_true", help="print JSON only")

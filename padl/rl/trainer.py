@@ -156,20 +156,53 @@ class SkillTrainer:
             "obs_norm": self.obs_norm.state_dict(), "disc_norm": self.disc_norm.state_dict(),
             "optimizer": self.optimizer.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict(),
             "samples": torch.tensor(self.samples), "iteration": torch.tensor(self.iteration),
+            # everything an exact resume needs: random streams and the environments' state
+            "torch_rng": torch.get_rng_state(), "env_rng": self.env.generator.get_state(),
+            "sim_state": torch.from_numpy(self.env.sim.save_physics_state()),
+            "env_clips": self.env.clips.clone(), "env_steps": self.env.steps.clone(),
+            "env_char_obs": self.env._char_obs.clone(), "obs": self.obs.clone(),
+            "episode_len": self.episode_len.clone(), "finished_lengths": torch.tensor(self.finished_lengths[-1000:]),
         }
+
+    def restore(self, tensors: dict) -> None:
+        self.policy.load_state_dict(tensors["policy"])
+        self.value.load_state_dict(tensors["value"])
+        self.disc.load_state_dict(tensors["discriminator"])
+        self.obs_norm.load_state_dict(tensors["obs_norm"])
+        self.disc_norm.load_state_dict(tensors["disc_norm"])
+        self.optimizer.load_state_dict(tensors["optimizer"])
+        self.disc_optimizer.load_state_dict(tensors["disc_optimizer"])
+        self.samples, self.iteration = int(tensors["samples"]), int(tensors["iteration"])
+        torch.set_rng_state(tensors["torch_rng"])
+        self.env.generator.set_state(tensors["env_rng"])
+        self.env.sim.restore_physics_state(tensors["sim_state"].numpy())
+        self.env.clips.copy_(tensors["env_clips"])
+        self.env.steps.copy_(tensors["env_steps"])
+        self.env._char_obs = tensors["env_char_obs"].clone()
+        self.obs = tensors["obs"].clone()
+        self.episode_len = tensors["episode_len"].clone()
+        self.finished_lengths = tensors["finished_lengths"].tolist()
 
     def save(self, out: Path, metrics: dict) -> None:
         write_checkpoint(out, {"train": config_to_dict(self.cfg)}, self.state_tensors(), metrics)
 
 
-def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = True) -> dict:
-    """Train until `cfg.samples` control samples; checkpoint at the end (and every ~5 minutes)."""
+def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = True, resume: bool = False) -> dict:
+    """Train until `cfg.samples` control samples; checkpoint at the end (and every ~5 minutes).
+    With `resume`, continue the run saved in `out` exactly where it stopped."""
     from tqdm import tqdm
+
+    from padl.embedding.checkpoint import read_checkpoint
 
     trainer = SkillTrainer(env, cfg)
     history: list[dict] = []
+    if resume:
+        _, tensors, saved = read_checkpoint(out)
+        trainer.restore(tensors)
+        history = list(saved.get("history", []))
     start = last_save = time.perf_counter()
-    bar = tqdm(total=cfg.samples, unit="sample", desc="train skill", disable=not progress)
+    first = trainer.samples
+    bar = tqdm(total=cfg.samples, initial=first, unit="sample", desc="train skill", disable=not progress)
     while trainer.samples < cfg.samples:
         batch = trainer.rollout()
         stats = trainer.update(batch)
@@ -180,14 +213,14 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
         history.append(row)
         bar.update(batch["reward"].numel())
         bar.set_postfix(r_skill=row["skill_reward"], ep=row["episode_steps"],
-                        sps=int(trainer.samples / (time.perf_counter() - start)))
+                        sps=int((trainer.samples - first) / (time.perf_counter() - start)))
         if time.perf_counter() - last_save > 300:
             trainer.save(out, {"history": history})
             last_save = time.perf_counter()
     bar.close()
     wall = time.perf_counter() - start
     metrics = {"samples": trainer.samples, "wall_s": round(wall, 1),
-               "samples_per_s": round(trainer.samples / wall, 1), "history": history}
+               "samples_per_s": round((trainer.samples - first) / wall, 1), "history": history}
     trainer.save(out, metrics)
     (out / "history.jsonl").write_text("".join(json.dumps(r) + "\n" for r in history))
     return metrics

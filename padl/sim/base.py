@@ -121,8 +121,9 @@ class Simulator(ABC):
         derived read-outs such as contact flags are not part of it)."""
 
     @abstractmethod
-    def restore_physics_state(self, saved: object) -> None:
-        """Return every environment to a state from `save_physics_state`."""
+    def restore_physics_state(self, saved: object, read_out: bool = True) -> None:
+        """Return every environment to a state from `save_physics_state`; with `read_out`
+        also recompute what `get_state` reports (benchmarks that only step skip it)."""
 
     def close(self) -> None:
         """Release threads and native resources."""

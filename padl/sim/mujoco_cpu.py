@@ -204,8 +204,16 @@ class MujocoCpuSimulator(Simulator):
     def save_physics_state(self) -> np.ndarray:
         return self._state.copy()
 
-    def restore_physics_state(self, saved: np.ndarray) -> None:
+    def restore_physics_state(self, saved: np.ndarray, read_out: bool = True) -> None:
         self._state[:] = saved
+        if read_out:  # body poses, features and contact flags of the restored states
+            d = self._scratch
+            for i, row in enumerate(self._state):
+                mujoco.mj_setState(self.model, d, row, _STATE)
+                mujoco.mj_fwdPosition(self.model, d)
+                mujoco.mj_sensorPos(self.model, d)
+                self._sensors[i] = d.sensordata
+            self._update_poses(slice(None), self._reset_kinematics)
 
     def full_qpos(self, env: int) -> np.ndarray:
         """The complete MuJoCo qpos of one environment (character and objects), for rendering."""

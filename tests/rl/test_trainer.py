@@ -43,3 +43,24 @@ def test_discriminator_reward_rises_on_the_reference_motion():
             r_real = d(n(real_s), n(real_s2), batch["z"]).mean()
             r_policy = d(n(batch["s"]), n(batch["s2"]), batch["z"]).mean()
     assert r_real > r_policy
+
+
+def _trained(tmp_path, name, samples, resume=False):
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(num_envs=4, samples=samples, ppo=PPOConfig(horizon=8, epochs=2, minibatches=2),
+                      network=NetworkConfig(discriminator_hidden=(32,)))
+    torch.manual_seed(123)
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        env = SkillEnv(sim, MotionLibrary(load_dataset()), latents, SkillEnvConfig(), torch.Generator().manual_seed(7))
+        train_skill(env, cfg, tmp_path / name, progress=False, resume=resume)
+    return read_checkpoint(tmp_path / name)[1]
+
+
+def test_resume_reproduces_the_uninterrupted_run(tmp_path):
+    straight = _trained(tmp_path, "straight", 96)
+    _trained(tmp_path, "halves", 64)
+    resumed = _trained(tmp_path, "halves", 96, resume=True)
+    assert int(resumed["samples"]) == 96
+    for net in ("policy", "value", "discriminator"):
+        for k in straight[net]:
+            assert torch.equal(straight[net][k], resumed[net][k]), (net, k)
