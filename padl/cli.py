@@ -265,6 +265,17 @@ def _cmd_train(args: argparse.Namespace) -> None:
     _emit(metrics, args.json)
 
 
+def _cmd_eval_task(args: argparse.Namespace) -> None:
+    import torch
+
+    from padl.rl.evaluate import evaluate_task
+
+    torch.set_num_threads(1)
+    result = evaluate_task(Path(args.checkpoint), args.episodes, args.seed,
+                           Path(args.embedding) if args.embedding else None)
+    _emit(result, args.json)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="padl", description="Language-directed physics-based character animation (PADL).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -365,6 +376,16 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a TrainConfig field")
     train.add_argument("--json", action="store_true", help="print JSON only")
     train.set_defaults(func=_cmd_train)
+
+    ev = sub.add_parser("eval", help="evaluate trained models")
+    ev_sub = ev.add_subparsers(dest="eval_command", required=True, parser_class=_Parser)
+    et = ev_sub.add_parser("task", help="success rate, return, episode length and falls of a policy")
+    et.add_argument("--checkpoint", required=True, help="run folder of padl train")
+    et.add_argument("--episodes", type=_positive_int, default=32)
+    et.add_argument("--seed", type=int, default=0)
+    et.add_argument("--embedding", help="embedding checkpoint (default: the shipped one)")
+    et.add_argument("--json", action="store_true", help="print JSON only")
+    et.set_defaults(func=_cmd_eval_task)
     return parser
 
 

@@ -64,3 +64,16 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path):
     for net in ("policy", "value", "discriminator"):
         for k in straight[net]:
             assert torch.equal(straight[net][k], resumed[net][k]), (net, k)
+
+
+def test_eval_task_json(tmp_path, capsys):
+    import json
+
+    from padl.cli import main
+
+    _trained(tmp_path, "run", 64)
+    assert main(["eval", "task", "--checkpoint", str(tmp_path / "run"), "--episodes", "3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"task", "episodes", "success_rate", "mean_return", "mean_episode_s", "fall_rate"}
+    assert out["task"] == "skill" and out["episodes"] == 3
+    assert out["success_rate"] == 1.0 - out["fall_rate"] and 0 < out["mean_episode_s"] <= 10.0
