@@ -227,15 +227,11 @@ def _cmd_train(args: argparse.Namespace) -> None:
     from padl.config import apply_overrides
     from padl.embedding.checkpoint import read_checkpoint
     from padl.embedding.space import default_checkpoint_dir
-    from padl.env.skill_env import SkillEnv
     from padl.motion.dataset import load_dataset
     from padl.motion.library import MotionLibrary
     from padl.rl.networks import NetworkConfig
-    from padl.rl.trainer import TrainConfig, train_skill
-    from padl.sim import SimConfig, make_simulator
+    from padl.rl.trainer import TrainConfig, make_env, train_skill
 
-    if args.task != "skill":
-        raise PadlError(f"--task {args.task}: only the skill task is implemented so far")
     if args.init:
         raise PadlError("--init is not implemented yet")
     out = Path(args.out)
@@ -258,8 +254,8 @@ def _cmd_train(args: argparse.Namespace) -> None:
     library = MotionLibrary(load_dataset(Path(args.dataset) if args.dataset else None))
     if latents.shape[0] != library.num_clips:
         raise PadlError("the embedding checkpoint and the dataset have different clips")
-    with make_simulator(SimConfig(num_envs=cfg.num_envs)) as sim:
-        env = SkillEnv(sim, library, latents, cfg.env, torch.Generator().manual_seed(cfg.seed))
+    sim, env = make_env(cfg, library, latents)
+    with sim:
         metrics = train_skill(env, cfg, out, resume=args.resume)
     metrics.pop("history", None)
     _emit(metrics, args.json)

@@ -20,6 +20,7 @@ from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.env.actions import action_to_pd_targets, make_action_mapping
 from padl.env.humanoid_env import compute_fallen
 from padl.env.observations import observation_indices, observation_size, observe_state
+from padl.env.tasks.tasks import SkillTask
 from padl.motion.library import MotionLibrary
 from padl.sim.base import Simulator, SimState
 
@@ -35,18 +36,23 @@ class SkillEnvConfig:
 @dataclass
 class SkillStep:
     obs: Tensor  # (N, obs_size) next policy input (after resets)
+    pre_reset_obs: Tensor  # (N, obs_size) policy input of the state the step reached
     char_obs_prev: Tensor  # (N, 140) s
     char_obs_next: Tensor  # (N, 140) s' before any reset
     clips: Tensor  # (N,) clip of each environment during this step
     latents: Tensor  # (N, D) z during this step
-    terminated: Tensor  # (N,) bool: fell
+    terminated: Tensor  # (N,) bool: fell, or the task ended the episode
+    fell: Tensor  # (N,) bool: fell
     truncated: Tensor  # (N,) bool: reached the episode length
+    task_reward: Tensor  # (N,) r_task of the state the step reached
+    success: Tensor  # (N,) bool: the task's success test on that state
     state: SimState  # before resets
 
 
 class SkillEnv:
     def __init__(self, sim: Simulator, library: MotionLibrary, clip_latents: Tensor,
-                 config: SkillEnvConfig | None = None, generator: torch.Generator | None = None):
+                 config: SkillEnvConfig | None = None, generator: torch.Generator | None = None,
+                 task: SkillTask | None = None):
         if clip_latents.shape[0] != library.num_clips:
             raise ValueError("one latent per library clip is needed")
         self.sim, self.library, self.config = sim, library, config or SkillEnvConfig()
@@ -58,7 +64,11 @@ class SkillEnv:
         self.obs_indices = observation_indices(sim.layout)
         self.char_obs_size = observation_size(self.obs_indices, sim.layout.num_dofs)
         self.latent_dim = int(clip_latents.shape[1])
-        self.obs_size = self.char_obs_size + self.latent_dim
+        self.task = task or SkillTask(sim.num_envs, generator=self.generator)
+        if sim.num_objects < self.task.num_blocks:
+            raise ValueError(f"the {self.task.name} task needs {self.task.num_blocks} block(s) in the scene")
+        self.goal_dim = self.task.goal_dim
+        self.obs_size = self.char_obs_size + self.goal_dim + self.latent_dim
         self.max_steps = max(1, round(self.config.episode_s / sim.control_dt))
         non_foot = torch.ones(len(sim.layout.body_names), dtype=torch.bool)
         non_foot[torch.as_tensor(sim.layout.foot_bodies)] = False
@@ -68,8 +78,8 @@ class SkillEnv:
         self._standing = torch.as_tensor(default_qpos(), dtype=torch.float64)
         self._char_obs = torch.zeros(self.num_envs, self.char_obs_size)
 
-    def _policy_obs(self, char_obs: Tensor) -> Tensor:
-        return torch.cat((char_obs, self.clip_latents[self.clips]), dim=-1)
+    def _policy_obs(self, char_obs: Tensor, state: SimState) -> Tensor:
+        return torch.cat((char_obs, self.task.goal_features(state), self.clip_latents[self.clips]), dim=-1)
 
     def _reset_envs(self, ids: Tensor) -> None:
         m = ids.numel()
@@ -80,14 +90,16 @@ class SkillEnv:
         rsi = torch.rand(m, generator=self.generator) < self.config.rsi_prob
         qpos = torch.where(rsi[:, None], ref.qpos, self._standing.expand(m, QPOS_SIZE))
         qvel = torch.where(rsi[:, None], ref.qvel, torch.zeros_like(ref.qvel))
-        self.sim.reset(ids, qpos, qvel)
+        blocks = self.task.reset(ids, qpos[:, :2])
+        self.sim.reset(ids, qpos, qvel, *(blocks or ()))
         self.clips[ids] = clips
         self.steps[ids] = 0
 
     def reset(self) -> Tensor:
         self._reset_envs(torch.arange(self.num_envs))
-        self._char_obs = observe_state(self.sim.get_state(), self.obs_indices)
-        return self._policy_obs(self._char_obs)
+        state = self.sim.get_state()
+        self._char_obs = observe_state(state, self.obs_indices)
+        return self._policy_obs(self._char_obs, state)
 
     @torch.no_grad()
     def step(self, actions: Tensor) -> SkillStep:
@@ -96,13 +108,19 @@ class SkillEnv:
         state = self.sim.get_state()
         next_obs = observe_state(state, self.obs_indices)
         self.steps += 1
-        terminated = compute_fallen(state.root_pos[:, 2], state.body_contact, self._non_foot,
-                                    self.config.fall_height, self.config.fall_on_contact)
+        fell = compute_fallen(state.root_pos[:, 2], state.body_contact, self._non_foot,
+                              self.config.fall_height, self.config.fall_on_contact)
+        terminated = fell | self.task.terminate(state)
         truncated = (self.steps >= self.max_steps) & ~terminated
+        task_reward, success = self.task.reward(state), self.task.success(state)
+        pre_reset = self._policy_obs(next_obs, state)
         done = terminated | truncated
-        char_obs = next_obs
+        obs, char_obs = pre_reset, next_obs
         if done.any():
             self._reset_envs(done.nonzero()[:, 0])
-            char_obs = observe_state(self.sim.get_state(), self.obs_indices)
+            after = self.sim.get_state()
+            char_obs = observe_state(after, self.obs_indices)
+            obs = self._policy_obs(char_obs, after)
         self._char_obs = char_obs
-        return SkillStep(self._policy_obs(char_obs), prev_obs, next_obs, clips, latents, terminated, truncated, state)
+        return SkillStep(obs, pre_reset, prev_obs, next_obs, clips, latents, terminated, fell, truncated,
+                         task_reward, success, state)

@@ -23,6 +23,8 @@ from padl.env.skill_env import SkillEnv, SkillEnvConfig
 from padl.rl.discriminator import JointDiscriminator, discriminator_loss, skill_reward
 from padl.rl.networks import GaussianPolicy, NetworkConfig, ValueNet
 from padl.rl.normalizer import RunningNormalizer
+from padl.env.tasks.rewards import update_task_weight
+from padl.env.tasks.tasks import make_task
 from padl.rl.ppo_math import compute_gae, ppo_policy_loss, value_loss
 
 
@@ -40,6 +42,8 @@ class PPOConfig:
     w_d: float = 0.5  # weight of the policy's transitions among the negatives
     w_gp: float = 5.0
     grad_clip: float = 1.0
+    task_weight_init: float = 3.0  # lambda_0 of the adaptive tasks (location, strike)
+    task_weight_gain: float = 0.5  # k_p
 
 
 @dataclass
@@ -68,6 +72,8 @@ class SkillTrainer:
         self.disc_optimizer = torch.optim.Adam(self.disc.parameters(), lr=cfg.ppo.disc_lr)
         self.samples = 0
         self.iteration = 0
+        # facing uses a constant 1; location and strike adapt lambda towards their reward target
+        self.task_weight = cfg.ppo.task_weight_init if env.task.reward_target is not None else 1.0
         self.obs = env.reset()
         self.episode_len = torch.zeros(env.num_envs)
         self.finished_lengths: list[float] = []
@@ -76,14 +82,15 @@ class SkillTrainer:
     def rollout(self) -> dict[str, Tensor]:
         env, h = self.env, self.cfg.ppo.horizon
         buf: dict[str, list[Tensor]] = {k: [] for k in
-                                        ("obs", "actions", "logp", "values", "next_values", "s", "s2", "z", "clips", "done")}
+                                        ("obs", "actions", "logp", "values", "next_values", "s", "s2", "z", "clips", "done",
+                                         "task_reward")}
         for _ in range(h):
             self.obs_norm.update(self.obs)
             x = self.obs_norm(self.obs)
             dist = self.policy.distribution(x)
             actions = dist.sample()
             step = env.step(actions)
-            pre_reset_obs = torch.cat((step.char_obs_next, step.latents), dim=-1)
+            pre_reset_obs = step.pre_reset_obs
             buf["obs"].append(x)
             buf["actions"].append(actions)
             buf["logp"].append(dist.log_prob(actions).sum(-1))
@@ -94,6 +101,7 @@ class SkillTrainer:
             buf["z"].append(step.latents)
             buf["clips"].append(step.clips)
             buf["done"].append(step.terminated)  # truncations bootstrap from next_values
+            buf["task_reward"].append(step.task_reward)
             self.episode_len += 1
             ended = step.terminated | step.truncated
             self.finished_lengths += self.episode_len[ended].tolist()
@@ -103,13 +111,14 @@ class SkillTrainer:
         flat = lambda t: t.reshape(-1, *t.shape[2:])  # noqa: E731
         s, s2, z = flat(out["s"]), flat(out["s2"]), flat(out["z"])
         self.disc_norm.update(s)
-        reward = skill_reward(self.disc(self.disc_norm(s), self.disc_norm(s2), z)).view(h, -1)
+        r_skill = skill_reward(self.disc(self.disc_norm(s), self.disc_norm(s2), z)).view(h, -1)
+        reward = r_skill + self.task_weight * out["task_reward"]
         adv, ret = compute_gae(reward, out["values"], out["done"].float(), out["next_values"],
                                self.cfg.ppo.gamma, self.cfg.ppo.lam)
         self.samples += h * env.num_envs
         return {"obs": flat(out["obs"]), "actions": flat(out["actions"]), "logp": flat(out["logp"]),
                 "adv": flat(adv), "ret": flat(ret), "s": s, "s2": s2, "z": z, "clips": flat(out["clips"]),
-                "reward": reward}
+                "reward": r_skill, "task_reward": out["task_reward"]}
 
     def update(self, batch: dict[str, Tensor]) -> dict[str, float]:
         p = self.cfg.ppo
@@ -148,6 +157,10 @@ class SkillTrainer:
                 stats["disc_loss"] += loss.total.item()
                 count += 1
         self.iteration += 1
+        target = self.env.task.reward_target
+        if target is not None:
+            self.task_weight = update_task_weight(self.task_weight, batch["task_reward"].mean().item(), target,
+                                                  p.task_weight_gain)
         return {k: v / count for k, v in stats.items()}
 
     def state_tensors(self) -> dict:
@@ -156,6 +169,7 @@ class SkillTrainer:
             "obs_norm": self.obs_norm.state_dict(), "disc_norm": self.disc_norm.state_dict(),
             "optimizer": self.optimizer.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict(),
             "samples": torch.tensor(self.samples), "iteration": torch.tensor(self.iteration),
+            "task_weight": torch.tensor(self.task_weight),
             # everything an exact resume needs: random streams and the environments' state
             "torch_rng": torch.get_rng_state(), "env_rng": self.env.generator.get_state(),
             "sim_state": torch.from_numpy(self.env.sim.save_physics_state()),
@@ -173,6 +187,7 @@ class SkillTrainer:
         self.optimizer.load_state_dict(tensors["optimizer"])
         self.disc_optimizer.load_state_dict(tensors["disc_optimizer"])
         self.samples, self.iteration = int(tensors["samples"]), int(tensors["iteration"])
+        self.task_weight = float(tensors["task_weight"])
         torch.set_rng_state(tensors["torch_rng"])
         self.env.generator.set_state(tensors["env_rng"])
         self.env.sim.restore_physics_state(tensors["sim_state"].numpy())
@@ -185,6 +200,18 @@ class SkillTrainer:
 
     def save(self, out: Path, metrics: dict) -> None:
         write_checkpoint(out, {"train": config_to_dict(self.cfg)}, self.state_tensors(), metrics)
+
+
+def make_env(cfg: "TrainConfig", library, latents: Tensor, num_envs: int | None = None, seed: int | None = None):
+    """The simulator (with a target block when the task needs one) and the task environment."""
+    from padl.sim import BlockConfig, SceneConfig, SimConfig, make_simulator
+
+    n = num_envs or cfg.num_envs
+    generator = torch.Generator().manual_seed(cfg.seed if seed is None else seed)
+    task = make_task(cfg.task, n, generator=generator)
+    scene = SceneConfig(blocks=[BlockConfig("red", (3.0, 0.0))] * task.num_blocks)
+    sim = make_simulator(SimConfig(num_envs=n), scene)
+    return sim, SkillEnv(sim, library, latents, cfg.env, generator, task)
 
 
 def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = True, resume: bool = False) -> dict:
@@ -208,11 +235,12 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
         stats = trainer.update(batch)
         lengths = trainer.finished_lengths[-200:]
         row = {"samples": trainer.samples, "skill_reward": round(batch["reward"].mean().item(), 4),
+               "task_reward": round(batch["task_reward"].mean().item(), 4), "task_weight": round(trainer.task_weight, 4),
                "episode_steps": round(sum(lengths) / len(lengths), 2) if lengths else None,
                **{k: round(v, 5) for k, v in stats.items()}}
         history.append(row)
         bar.update(batch["reward"].numel())
-        bar.set_postfix(r_skill=row["skill_reward"], ep=row["episode_steps"],
+        bar.set_postfix(r_skill=row["skill_reward"], r_task=row["task_reward"], lam=row["task_weight"], ep=row["episode_steps"],
                         sps=int((trainer.samples - first) / (time.perf_counter() - start)))
         if time.perf_counter() - last_save > 300:
             trainer.save(out, {"history": history})

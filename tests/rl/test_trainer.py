@@ -77,3 +77,25 @@ def test_eval_task_json(tmp_path, capsys):
     assert set(out) == {"task", "episodes", "success_rate", "mean_return", "mean_episode_s", "fall_rate"}
     assert out["task"] == "skill" and out["episodes"] == 3
     assert out["success_rate"] == 1.0 - out["fall_rate"] and 0 < out["mean_episode_s"] <= 10.0
+
+
+import pytest  # noqa: E402
+
+
+@pytest.mark.parametrize("task", ["facing", "location", "strike"])
+def test_a_few_iterations_per_task(tmp_path, task):
+    from padl.rl.trainer import make_env
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(task=task, num_envs=4, samples=64, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2),
+                      network=NetworkConfig(discriminator_hidden=(32,)))
+    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
+    with sim:
+        metrics = train_skill(env, cfg, tmp_path / task, progress=False)
+    config, tensors, _ = read_checkpoint(tmp_path / task)
+    assert config["train"]["task"] == task and int(tensors["samples"]) == 64
+    weights = [r["task_weight"] for r in metrics["history"]]
+    if task == "facing":
+        assert weights == [1.0, 1.0]
+    else:
+        assert all(0.5 <= w <= 3.0 for w in weights)

@@ -1,0 +1,182 @@
+"""The tasks: goals sampled per episode, goal features in the heading frame, rewards.
+
+A task owns nothing but its goals; the environment calls `reset` for the
+environments it restarts (before their first observation), `goal_features`
+for the observation, `reward` / `terminate` / `success` after each step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from padl.character.rotations import heading_angle, quat_to_tan_norm, rotate_about_z
+from padl.env.tasks.rewards import (
+    STRIKE_TIPPED,
+    compute_block_up,
+    compute_facing_reward,
+    compute_location_reward,
+    compute_strike_reward,
+)
+from padl.sim.base import SimState
+
+
+@dataclass
+class TaskConfig:
+    min_distance: float = 2.0  # m, location / strike targets
+    max_distance: float = 8.0
+    facing_success_deg: float = 15.0
+    location_success_m: float = 1.0
+
+
+def _heading(state: SimState) -> tuple[Tensor, Tensor]:
+    h = heading_angle(state.root_quat)
+    return torch.cos(h), torch.sin(h)
+
+
+def _to_heading(v: Tensor, cos: Tensor, sin: Tensor) -> Tensor:
+    """World vectors (N, 3) or (N, 2) into the heading frame."""
+    if v.shape[-1] == 2:
+        return torch.stack((cos * v[:, 0] + sin * v[:, 1], -sin * v[:, 0] + cos * v[:, 1]), dim=-1)
+    return rotate_about_z(v, cos, -sin)
+
+
+class SkillTask:
+    """No task: r_task = 0."""
+
+    name = "skill"
+    goal_dim = 0
+    num_blocks = 0
+    reward_target: float | None = None
+
+    def __init__(self, num_envs: int, config: TaskConfig | None = None, generator: torch.Generator | None = None):
+        self.num_envs, self.config = num_envs, config or TaskConfig()
+        self.generator = generator or torch.Generator().manual_seed(0)
+
+    def reset(self, ids: Tensor, root_xy: Tensor) -> tuple[Tensor, Tensor] | None:
+        """Sample goals for environments `ids` whose characters restart at root_xy (M, 2);
+        may return the blocks' (qpos (M,K,7), qvel (M,K,6)) to place."""
+        return None
+
+    def goal_features(self, state: SimState) -> Tensor:
+        return state.root_pos.new_zeros((self.num_envs, 0))
+
+    def reward(self, state: SimState) -> Tensor:
+        return state.root_pos.new_zeros(self.num_envs)
+
+    def terminate(self, state: SimState) -> Tensor:
+        return torch.zeros(self.num_envs, dtype=torch.bool)
+
+    def success(self, state: SimState) -> Tensor:
+        """Whether the task counts as done in this state (evaluation)."""
+        return torch.zeros(self.num_envs, dtype=torch.bool)
+
+
+class FacingTask(SkillTask):
+    """Face a target direction d* (sampled uniformly each episode). Goal: d* in the heading frame."""
+
+    name = "facing"
+    goal_dim = 2
+
+    def __init__(self, num_envs, config=None, generator=None):
+        super().__init__(num_envs, config, generator)
+        self.target = torch.zeros(num_envs, 2)
+        self.target[:, 0] = 1.0
+
+    def reset(self, ids, root_xy):
+        a = (torch.rand(len(ids), generator=self.generator) * 2 - 1) * math.pi
+        self.target[ids] = torch.stack((torch.cos(a), torch.sin(a)), dim=-1)
+        return None
+
+    def goal_features(self, state):
+        return _to_heading(self.target, *_heading(state))
+
+    def reward(self, state):
+        cos, sin = _heading(state)
+        return compute_facing_reward(torch.stack((cos, sin), dim=-1), self.target)
+
+    def success(self, state):
+        cos, sin = _heading(state)
+        dot = (torch.stack((cos, sin), dim=-1) * self.target).sum(-1).clamp(-1, 1)
+        return torch.rad2deg(torch.acos(dot)) < self.config.facing_success_deg
+
+
+class _BlockTask(SkillTask):
+    """Tasks with one target block, placed at a random distance and direction each episode."""
+
+    num_blocks = 1
+
+    def reset(self, ids, root_xy):
+        m = len(ids)
+        dist = self.config.min_distance + torch.rand(m, generator=self.generator) * (
+            self.config.max_distance - self.config.min_distance)
+        a = (torch.rand(m, generator=self.generator) * 2 - 1) * math.pi
+        base = root_xy.double()
+        qpos = torch.zeros(m, 1, 7, dtype=torch.float64)
+        qpos[:, 0, 0] = base[:, 0] + dist * torch.cos(a)
+        qpos[:, 0, 1] = base[:, 1] + dist * torch.sin(a)
+        qpos[:, 0, 2] = 0.5  # half the block's height: standing on the floor
+        qpos[:, 0, 3] = 1.0
+        return qpos, torch.zeros(m, 1, 6, dtype=torch.float64)
+
+    def _up(self, state):
+        return compute_block_up(state.object_quat[:, 0])
+
+
+class LocationTask(_BlockTask):
+    """Go to the target block. Goal: its position relative to the pelvis (heading frame, 2-D)."""
+
+    name = "location"
+    goal_dim = 2
+    reward_target = 0.15
+
+    def goal_features(self, state):
+        return _to_heading(state.object_pos[:, 0, :2] - state.root_pos[:, :2], *_heading(state))
+
+    def reward(self, state):
+        return compute_location_reward(state.root_pos[:, :2], state.root_lin_vel[:, :2], state.object_pos[:, 0, :2])
+
+    def terminate(self, state):
+        return self._up(state) < STRIKE_TIPPED  # knocking the target over ends the episode
+
+    def success(self, state):
+        return (state.object_pos[:, 0, :2] - state.root_pos[:, :2]).norm(dim=-1) < self.config.location_success_m
+
+
+class StrikeTask(_BlockTask):
+    """Knock the block over. Goal: its position, rotation (tangent/normal), linear and
+    angular velocity, in the heading frame (3 + 6 + 3 + 3)."""
+
+    name = "strike"
+    goal_dim = 15
+    reward_target = 0.3
+
+    def goal_features(self, state):
+        cos, sin = _heading(state)
+        rel = _to_heading(state.object_pos[:, 0] - state.root_pos, cos, sin)
+        tn = quat_to_tan_norm(state.object_quat[:, 0]).view(-1, 2, 3)
+        tn = torch.stack((_to_heading(tn[:, 0], cos, sin), _to_heading(tn[:, 1], cos, sin)), dim=1).flatten(1)
+        lin = _to_heading(state.object_lin_vel[:, 0], cos, sin)
+        ang = _to_heading(state.object_ang_vel[:, 0], cos, sin)
+        return torch.cat((rel, tn, lin, ang), dim=-1)
+
+    def reward(self, state):
+        return compute_strike_reward(state.root_pos[:, :2], state.root_lin_vel[:, :2], state.object_pos[:, 0, :2],
+                                     state.object_quat[:, 0])
+
+    def success(self, state):
+        return self._up(state) < STRIKE_TIPPED
+
+
+TASKS = {t.name: t for t in (SkillTask, FacingTask, LocationTask, StrikeTask)}
+
+
+def make_task(name: str, num_envs: int, config: TaskConfig | None = None, generator=None) -> SkillTask:
+    from padl.errors import PadlError
+
+    if name not in TASKS:
+        raise PadlError(f"unknown task {name!r} (known: {', '.join(TASKS)})")
+    return TASKS[name](num_envs, config, generator)

@@ -1,0 +1,69 @@
+import math
+
+import pytest
+import torch
+
+from padl.embedding.checkpoint import read_checkpoint
+from padl.embedding.space import default_checkpoint_dir
+from padl.env.tasks.tasks import FacingTask, LocationTask, StrikeTask, make_task
+from padl.errors import PadlError
+from padl.motion.dataset import load_dataset
+from padl.motion.library import MotionLibrary
+from padl.rl.trainer import TrainConfig, make_env
+
+LIB = None
+
+
+def _env(task, n=4, seed=0):
+    global LIB
+    LIB = LIB or MotionLibrary(load_dataset())
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    return make_env(TrainConfig(task=task, num_envs=n), LIB, latents, seed=seed)
+
+
+@pytest.mark.parametrize("task, goal_dim", [("skill", 0), ("facing", 2), ("location", 2), ("strike", 15)])
+def test_every_task_steps(task, goal_dim):
+    sim, env = _env(task)
+    with sim:
+        obs = env.reset()
+        assert obs.shape == (4, 140 + goal_dim + 128)
+        for _ in range(5):
+            step = env.step(torch.zeros(4, env.action_size))
+            assert step.obs.shape == step.pre_reset_obs.shape == obs.shape
+            assert torch.isfinite(step.task_reward).all() and step.success.dtype == torch.bool
+        if task == "skill":
+            assert (step.task_reward == 0).all()
+
+
+def test_block_targets_are_placed_around_the_character():
+    sim, env = _env("strike", n=8, seed=3)
+    with sim:
+        env.reset()
+        st = sim.get_state()
+        d = (st.object_pos[:, 0, :2] - st.root_pos[:, :2]).norm(dim=-1)
+        assert (d >= 2.0 - 1e-3).all() and (d <= 8.0 + 1e-3).all()
+        assert torch.allclose(st.object_pos[:, 0, 2], torch.full((8,), 0.5))
+        goal = env.task.goal_features(st)
+        # the goal's first three numbers are the block relative to the pelvis, heading frame
+        assert torch.allclose(goal[:, :3].norm(dim=-1), (st.object_pos[:, 0] - st.root_pos).norm(dim=-1), atol=1e-5)
+
+
+def test_facing_goal_is_in_the_heading_frame():
+    from padl.sim.base import SimState
+
+    task = FacingTask(2)
+    task.target = torch.tensor([[0.0, 1.0], [1.0, 0.0]])
+    quat = torch.tensor([[math.cos(math.pi / 4), 0, 0, math.sin(math.pi / 4)]] * 2)  # facing +y
+    z = torch.zeros(2, 3)
+    st = SimState(z, quat, z, z, torch.zeros(2, 31), torch.zeros(2, 31), torch.zeros(2, 17, 3), torch.zeros(2, 17, 4),
+                  torch.zeros(2, 17, dtype=torch.bool), *(torch.zeros(2, 0, k) for k in (3, 4, 3, 3)))
+    g = task.goal_features(st)
+    assert torch.allclose(g, torch.tensor([[1.0, 0.0], [0.0, -1.0]]), atol=1e-6)
+    assert torch.allclose(task.reward(st), torch.tensor([0.5, 0.0]), atol=1e-6)
+    assert task.success(st).tolist() == [True, False]
+
+
+def test_unknown_task():
+    with pytest.raises(PadlError, match="unknown task"):
+        make_task("dance", 2)
+    assert LocationTask.reward_target == 0.15 and StrikeTask.reward_target == 0.3
