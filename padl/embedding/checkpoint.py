@@ -1,14 +1,13 @@
 """Checkpoint folders (DESIGN.md): config.yaml, model.pt (tensors only), metrics.json.
 
-Written to a temporary folder and renamed into place, so a crash never leaves a
-half-written checkpoint. Text-encoder weights are never included.
+Each file is written under a temporary name and renamed into place, so a crash
+never leaves a half-written file. Text-encoder weights are never included.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import shutil
 from pathlib import Path
 
 import torch
@@ -18,22 +17,28 @@ from padl.errors import PadlError
 
 
 def write_checkpoint(out: Path, config: dict, tensors: dict, metrics: dict) -> None:
+    """Write the three files next to their final names, then rename each into place:
+    a crash leaves either the previous files or the new ones, never a partial file.
+    Anything else in the run folder (logs) is left alone."""
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.partial")
-    old = out.with_name(f".{out.name}.old")
-    for p in (tmp, old):
-        if p.exists():
-            shutil.rmtree(p)
-    tmp.mkdir()
-    (tmp / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
-    torch.save(tensors, tmp / "model.pt")
-    (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    if out.exists():
-        os.replace(out, old)
-    os.replace(tmp, out)
-    if old.exists():
-        shutil.rmtree(old)
+    out.mkdir(parents=True, exist_ok=True)
+    staged = []
+    try:
+        for name, write in (
+            ("model.pt", lambda p: torch.save(tensors, p)),
+            ("config.yaml", lambda p: p.write_text(yaml.safe_dump(config, sort_keys=False))),
+            ("metrics.json", lambda p: p.write_text(json.dumps(metrics, indent=2))),
+        ):
+            tmp = out / f".{name}.partial"
+            write(tmp)
+            staged.append((tmp, out / name))
+        for tmp, final in staged:
+            os.replace(tmp, final)
+        staged = []
+    finally:
+        for tmp, _ in staged:
+            if tmp.exists():
+                tmp.unlink()
 
 
 def read_checkpoint(path: Path) -> tuple[dict, dict, dict]:

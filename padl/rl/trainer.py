@@ -227,9 +227,12 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
         _, tensors, saved = read_checkpoint(out)
         trainer.restore(tensors)
         history = list(saved.get("history", []))
+    from torch.utils.tensorboard import SummaryWriter
+
     start = last_save = time.perf_counter()
     first = trainer.samples
-    bar = tqdm(total=cfg.samples, initial=first, unit="sample", desc="train skill", disable=not progress)
+    writer = SummaryWriter(log_dir=str(out / "tensorboard"), purge_step=first or None)
+    bar = tqdm(total=cfg.samples, initial=first, unit="sample", desc=f"train {cfg.task}", disable=not progress)
     while trainer.samples < cfg.samples:
         batch = trainer.rollout()
         stats = trainer.update(batch)
@@ -239,6 +242,9 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
                "episode_steps": round(sum(lengths) / len(lengths), 2) if lengths else None,
                **{k: round(v, 5) for k, v in stats.items()}}
         history.append(row)
+        for key, value in row.items():
+            if key != "samples" and value is not None:
+                writer.add_scalar(key, value, trainer.samples)
         bar.update(batch["reward"].numel())
         bar.set_postfix(r_skill=row["skill_reward"], r_task=row["task_reward"], lam=row["task_weight"], ep=row["episode_steps"],
                         sps=int((trainer.samples - first) / (time.perf_counter() - start)))
@@ -246,6 +252,7 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
             trainer.save(out, {"history": history})
             last_save = time.perf_counter()
     bar.close()
+    writer.close()
     wall = time.perf_counter() - start
     metrics = {"samples": trainer.samples, "wall_s": round(wall, 1),
                "samples_per_s": round((trainer.samples - first) / wall, 1), "history": history}

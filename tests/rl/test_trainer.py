@@ -23,6 +23,7 @@ def test_a_few_skill_iterations_write_a_loadable_checkpoint(tmp_path):
     assert config["train"]["num_envs"] == 4 and int(tensors["samples"]) == 96
     assert set(tensors) >= {"policy", "value", "discriminator", "obs_norm", "optimizer"}
     assert (tmp_path / "run" / "history.jsonl").read_text().count("\n") == 3
+    assert list((tmp_path / "run" / "tensorboard").glob("events.out.tfevents.*"))  # TensorBoard logs
 
 
 def test_discriminator_reward_rises_on_the_reference_motion():
