@@ -232,9 +232,12 @@ def _cmd_train(args: argparse.Namespace) -> None:
     from padl.rl.networks import NetworkConfig
     from padl.rl.trainer import TrainConfig, make_env, train_skill
 
-    if args.init:
-        raise PadlError("--init is not implemented yet")
     out = Path(args.out)
+    if args.init and args.resume:
+        raise PadlError("--init starts a new run; it cannot be combined with --resume")
+    init = read_checkpoint(Path(args.init))[1] if args.init else None
+    if init is not None and "policy" not in init:
+        raise PadlError(f"{args.init}: not a policy run")
     if args.resume:
         from padl.config import config_from_dict
 
@@ -256,7 +259,10 @@ def _cmd_train(args: argparse.Namespace) -> None:
         raise PadlError("the embedding checkpoint and the dataset have different clips")
     sim, env = make_env(cfg, library, latents)
     with sim:
-        metrics = train_skill(env, cfg, out, resume=args.resume)
+        try:
+            metrics = train_skill(env, cfg, out, resume=args.resume, init=init)
+        except ValueError as exc:
+            raise PadlError(str(exc)) from None
     metrics.pop("history", None)
     _emit(metrics, args.json)
 
@@ -366,7 +372,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--samples", type=_positive_int, default=1_000_000, help="total control samples")
     train.add_argument("--num-envs", type=_positive_int, default=64)
     train.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
-    train.add_argument("--init", help="warm-start from another run (not implemented yet)")
+    train.add_argument("--init", help="warm-start the networks from another run (e.g. the skill policy)")
     train.add_argument("--resume", action="store_true", help="continue the run in --out up to --samples")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a TrainConfig field")

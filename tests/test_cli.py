@@ -128,9 +128,9 @@ def test_render_motion_video_and_filmstrip(tmp_path, capsys):
     assert "no clip 'no_such_clip'" in capsys.readouterr().err
 
 
-def test_train_refuses_what_is_not_built_yet(tmp_path):
+def test_train_refuses_bad_runs(tmp_path):
     res = _run("train", "--task", "strike", "--out", str(tmp_path / "run"), "--init", str(tmp_path / "other"))
-    assert res.returncode == 2 and "--init is not implemented yet" in res.stderr
+    assert res.returncode == 2 and "not a checkpoint" in res.stderr
     assert not (tmp_path / "run").exists()
     res = _run("train", "--task", "skill", "--out", str(tmp_path / "run"), "--resume")
     assert res.returncode == 2 and "not a checkpoint" in res.stderr

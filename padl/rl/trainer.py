@@ -178,6 +178,36 @@ class SkillTrainer:
             "episode_len": self.episode_len.clone(), "finished_lengths": torch.tensor(self.finished_lengths[-1000:]),
         }
 
+    def warm_start(self, tensors: dict) -> None:
+        """Start from another run's networks (e.g. a task policy from the skill policy):
+        layers are copied; the first layers' goal inputs, which the source may not have,
+        start at zero, so the warm-started policy first acts like the source."""
+        char, lat, goal = self.env.char_obs_size, self.env.latent_dim, self.env.goal_dim
+        for name, net in (("policy", self.policy), ("value", self.value)):
+            src = tensors[name]
+            dst = net.state_dict()
+            for key, value in src.items():
+                if dst[key].shape == value.shape:
+                    dst[key] = value.clone()
+                elif key.endswith("0.weight") and value.shape[0] == dst[key].shape[0]:
+                    src_goal = value.shape[1] - char - lat
+                    w = torch.zeros_like(dst[key])
+                    w[:, :char], w[:, char + goal:] = value[:, :char], value[:, char + src_goal:]
+                    if src_goal == goal:
+                        w[:, char:char + goal] = value[:, char:char + goal]
+                    dst[key] = w
+                else:
+                    raise ValueError(f"cannot warm-start {name}.{key}: shapes {tuple(value.shape)} vs {tuple(dst[key].shape)}")
+            net.load_state_dict(dst)
+        src_norm = tensors["obs_norm"]
+        src_goal = src_norm["mean"].numel() - char - lat
+        for key in ("mean", "var"):
+            buf = getattr(self.obs_norm, key)
+            buf[:char], buf[char + goal:] = src_norm[key][:char], src_norm[key][char + src_goal:]
+        self.obs_norm.count.copy_(src_norm["count"])
+        self.disc.load_state_dict(tensors["discriminator"])
+        self.disc_norm.load_state_dict(tensors["disc_norm"])
+
     def restore(self, tensors: dict) -> None:
         self.policy.load_state_dict(tensors["policy"])
         self.value.load_state_dict(tensors["value"])
@@ -214,9 +244,11 @@ def make_env(cfg: "TrainConfig", library, latents: Tensor, num_envs: int | None 
     return sim, SkillEnv(sim, library, latents, cfg.env, generator, task)
 
 
-def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = True, resume: bool = False) -> dict:
+def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = True, resume: bool = False,
+                init: dict | None = None) -> dict:
     """Train until `cfg.samples` control samples; checkpoint at the end (and every ~5 minutes).
-    With `resume`, continue the run saved in `out` exactly where it stopped."""
+    With `resume`, continue the run saved in `out` exactly where it stopped; with `init`
+    (another run's tensors), warm-start the networks from it."""
     from tqdm import tqdm
 
     from padl.embedding.checkpoint import read_checkpoint
@@ -227,6 +259,8 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
         _, tensors, saved = read_checkpoint(out)
         trainer.restore(tensors)
         history = list(saved.get("history", []))
+    elif init is not None:
+        trainer.warm_start(init)
     from torch.utils.tensorboard import SummaryWriter
 
     start = last_save = time.perf_counter()

@@ -100,3 +100,35 @@ def test_a_few_iterations_per_task(tmp_path, task):
         assert weights == [1.0, 1.0]
     else:
         assert all(0.5 <= w <= 3.0 for w in weights)
+
+
+def test_warm_start_a_task_policy_from_the_skill_policy(tmp_path):
+    from padl.rl.trainer import make_env
+
+    skill = _trained(tmp_path, "skill", 64)
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(task="strike", num_envs=4, samples=32, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2),
+                      network=NetworkConfig(discriminator_hidden=(32,)))
+    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
+    with sim:
+        trainer = SkillTrainer(env, cfg)
+        trainer.warm_start(skill)
+        w_src, w = skill["policy"]["mean.0.weight"], trainer.policy.state_dict()["mean.0.weight"]
+        assert w.shape[1] == w_src.shape[1] + 15
+        assert torch.equal(w[:, :140], w_src[:, :140]) and torch.equal(w[:, 155:], w_src[:, 140:])
+        assert torch.all(w[:, 140:155] == 0)
+        # with the goal ignored, the strike policy acts exactly like the skill policy did
+        obs = torch.randn(5, env.obs_size)
+        skill_obs = torch.cat((obs[:, :140], obs[:, 155:]), dim=1)
+        from padl.rl.networks import GaussianPolicy
+        from padl.rl.normalizer import RunningNormalizer
+
+        src = GaussianPolicy(268, 31, cfg.network)
+        src.load_state_dict(skill["policy"])
+        src_norm = RunningNormalizer(268)
+        src_norm.load_state_dict(skill["obs_norm"])
+        a = trainer.policy.distribution(trainer.obs_norm(obs)).mean
+        b = src.distribution(src_norm(skill_obs)).mean
+        assert torch.allclose(a, b, atol=1e-5)
+        metrics = train_skill(env, cfg, tmp_path / "strike", progress=False, init=skill)
+    assert metrics["samples"] == 32
