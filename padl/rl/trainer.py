@@ -42,6 +42,7 @@ class PPOConfig:
     w_d: float = 0.5  # weight of the policy's transitions among the negatives
     w_gp: float = 5.0
     grad_clip: float = 1.0
+    update_threads: int = 0  # torch threads for the update phase (0: one per core); rollouts use 1
     task_weight_init: float = 3.0  # lambda_0 of the adaptive tasks (location, strike)
     task_weight_gain: float = 0.5  # k_p
 
@@ -267,8 +268,14 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
     first = trainer.samples
     writer = SummaryWriter(log_dir=str(out / "tensorboard"), purge_step=first or None)
     bar = tqdm(total=cfg.samples, initial=first, unit="sample", desc=f"train {cfg.task}", disable=not progress)
+    import os
+
+    update_threads = cfg.ppo.update_threads or os.cpu_count() or 1
     while trainer.samples < cfg.samples:
+        # the simulator's threads own the cores during rollouts; the networks get them during updates
+        torch.set_num_threads(1)
         batch = trainer.rollout()
+        torch.set_num_threads(update_threads)
         stats = trainer.update(batch)
         lengths = trainer.finished_lengths[-200:]
         row = {"samples": trainer.samples, "skill_reward": round(batch["reward"].mean().item(), 4),
@@ -285,6 +292,7 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
         if time.perf_counter() - last_save > 300:
             trainer.save(out, {"history": history})
             last_save = time.perf_counter()
+    torch.set_num_threads(1)
     bar.close()
     writer.close()
     wall = time.perf_counter() - start
