@@ -91,11 +91,22 @@ class MujocoCpuSimulator(Simulator):
             BatchKinematics(max(1, min(kinematics_batch, share.stop - share.start))) for share in self._shares
         ]
         self._reset_kinematics = BatchKinematics(max(1, min(8, n)))
-        nb = len(BODY_NAMES)
-        self._xpos = np.zeros((n, nb, 3), dtype=np.float32)
-        self._xquat = np.zeros((n, nb, 4), dtype=np.float32)
-        self._root_ang_vel = np.zeros((n, 3), dtype=np.float32)  # world frame
-        self._features = np.zeros((n, self._reset_kinematics.num_features), dtype=np.float32)
+        # One float32 read-out row per environment, filled by the stepping threads:
+        # [qpos | qvel | body pos | body quat | root angular velocity | features | contacts].
+        # get_state copies it once and hands out views.
+        nb, nf = len(BODY_NAMES), self._reset_kinematics.num_features
+        widths = {"qpos": m.nq, "qvel": m.nv, "xpos": 3 * nb, "xquat": 4 * nb, "ang": 3, "feat": nf, "contact": nb}
+        self._cols, at = {}, 0
+        for key, w in widths.items():
+            self._cols[key] = slice(at, at + w)
+            at += w
+        self._readout = np.zeros((n, at), dtype=np.float32)
+        self._xpos = self._readout[:, self._cols["xpos"]].reshape(n, nb, 3)
+        self._xquat = self._readout[:, self._cols["xquat"]].reshape(n, nb, 4)
+        self._root_ang_vel = self._readout[:, self._cols["ang"]]
+        self._features = self._readout[:, self._cols["feat"]]
+        if not (np.shares_memory(self._xpos, self._readout) and np.shares_memory(self._xquat, self._readout)):
+            raise RuntimeError("read-out views must share the buffer")
         self._no_objects = (torch.zeros(n, 0, 3), torch.zeros(n, 0, 4))
 
         standing = torch.as_tensor(default_qpos(), dtype=torch.float64).expand(n, QPOS_SIZE)
@@ -116,6 +127,7 @@ class MujocoCpuSimulator(Simulator):
             if read_out:
                 self._sensors[share] = self._out_sensors[share, -1]
                 self._update_poses(share, self._kinematics[i])
+                self._readout[share, self._cols["contact"]] = self._sensors[share, self._contact_slice] > 0
 
         return job
 
@@ -139,6 +151,8 @@ class MujocoCpuSimulator(Simulator):
         self._xquat[rows] = quat
         self._root_ang_vel[rows] = ang_vel
         self._features[rows] = feats
+        self._readout[rows, self._cols["qpos"]] = self._state[rows, q0 : q0 + self.model.nq]
+        self._readout[rows, self._cols["qvel"]] = self._state[rows, v0 : v0 + self.model.nv]
 
     # --- resets and read-out ----------------------------------------------------
     def _reset_envs(self, env_ids, qpos, qvel, object_qpos, object_qvel) -> None:
@@ -165,13 +179,12 @@ class MujocoCpuSimulator(Simulator):
             self._sensors[i] = d.sensordata
         self._state[ids] = rows
         self._update_poses(ids, self._reset_kinematics)
+        self._readout[ids, self._cols["contact"]] = self._sensors[ids, self._contact_slice] > 0
 
     def _read_state(self) -> SimState:
-        q0, v0, nq, nv = self._qpos_at, self._qvel_at, self.model.nq, self.model.nv
-        qpos = torch.from_numpy(self._state[:, q0 : q0 + nq].astype(np.float32))
-        qvel_np = self._state[:, v0 : v0 + nv]
-        qvel = torch.from_numpy(qvel_np.astype(np.float32))
-        features = torch.from_numpy(self._features.copy())
+        buf = torch.from_numpy(self._readout.copy())  # one private copy; the fields are views of it
+        c, n, nb = self._cols, self.num_envs, len(BODY_NAMES)
+        qpos, qvel = buf[:, c["qpos"]], buf[:, c["qvel"]]
         if self.num_objects:
             qadr = torch.tensor(self._obj_qadr)[:, None] + torch.arange(7)
             vadr = torch.tensor(self._obj_vadr)[:, None] + torch.arange(6)
@@ -188,17 +201,17 @@ class MujocoCpuSimulator(Simulator):
             root_quat=qpos[:, 3:7],
             root_lin_vel=qvel[:, 0:3],
             # MuJoCo's free-joint angular velocity is in the body frame; this is the world's
-            root_ang_vel=torch.from_numpy(self._root_ang_vel.copy()),
+            root_ang_vel=buf[:, c["ang"]],
             dof_pos=qpos[:, 7:QPOS_SIZE],
             dof_vel=qvel[:, 6 : QPOS_SIZE - 1],
-            body_pos=torch.from_numpy(self._xpos.copy()),
-            body_quat=torch.from_numpy(self._xquat.copy()),
-            body_contact=torch.from_numpy(self._sensors[:, self._contact_slice] > 0),
+            body_pos=buf[:, c["xpos"]].view(n, nb, 3),
+            body_quat=buf[:, c["xquat"]].view(n, nb, 4),
+            body_contact=buf[:, c["contact"]] > 0.5,
             object_pos=objects[0],
             object_quat=objects[1],
             object_lin_vel=objects[2],
             object_ang_vel=objects[3],
-            heading_features=features,
+            heading_features=buf[:, c["feat"]],
         )
 
     def save_physics_state(self) -> np.ndarray:
@@ -214,6 +227,7 @@ class MujocoCpuSimulator(Simulator):
                 mujoco.mj_sensorPos(self.model, d)
                 self._sensors[i] = d.sensordata
             self._update_poses(slice(None), self._reset_kinematics)
+            self._readout[:, self._cols["contact"]] = self._sensors[:, self._contact_slice] > 0
 
     def full_qpos(self, env: int) -> np.ndarray:
         """The complete MuJoCo qpos of one environment (character and objects), for rendering."""
