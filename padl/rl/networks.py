@@ -17,7 +17,7 @@ PRESETS: dict[str, tuple[int, ...]] = {
 class NetworkConfig:
     preset: str = "cpu"
     discriminator_hidden: tuple[int, ...] = field(default_factory=lambda: (256, 256))
-    log_std: float = -1.0  # initial (or fixed) log standard deviation of the actions
+    log_std: float = -2.9  # initial (or fixed) log std of the actions; ASE fixes it at -2.9
     learn_std: bool = False
 
     @property

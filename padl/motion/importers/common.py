@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from padl.character.kinematics import forward_kinematics, kinematic_tree
-from padl.character.layout import BODY_NAMES, JOINT_GROUPS, QPOS_SIZE, default_layout, load_character_model
+from padl.character.layout import BODY_NAMES, QPOS_SIZE, default_layout, load_character_model
 from padl.character.rotations import quat_normalize, quat_to_xyz_hinges
 from padl.errors import PadlError
 
@@ -105,5 +105,3 @@ def check_qpos(qpos: np.ndarray, where: str) -> None:
     if qpos.ndim != 2 or qpos.shape[1] != QPOS_SIZE or not np.isfinite(qpos).all():
         raise PadlError(f"{where}: conversion produced invalid frames")
 
-
-__all__ = ["JOINT_GROUPS", "ground", "hinges_from_joint_rotations", "lowest_foot_points", "resample_uniform"]
