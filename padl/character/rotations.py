@@ -206,3 +206,24 @@ def matrix_to_quat(r: Tensor) -> Tensor:
     q = torch.gather(cands, -2, best[..., None].expand(best.shape[:-1] + (1, 4))).squeeze(-2)
     q = quat_normalize(q)
     return torch.where(q[..., :1] < 0, -q, q)
+
+
+def slerp(x0: Tensor, x1: Tensor, t: Tensor | float) -> Tensor:
+    """Spherical interpolation between unit vectors x0, x1 (..., D) at t in [0, 1]
+    (broadcast against (..., 1)); linear where the two nearly coincide. Quaternions
+    that should take the shorter arc need x1 on x0's hemisphere (see `quat_slerp`)."""
+    t = torch.as_tensor(t, dtype=x0.dtype)
+    dot = (x0 * x1).sum(-1, keepdim=True).clamp(-1.0, 1.0)
+    theta = torch.acos(dot)
+    sin = torch.sin(theta)
+    near = sin.abs() < 1e-6
+    safe = torch.where(near, torch.ones_like(sin), sin)
+    w0 = torch.where(near, 1 - t, torch.sin((1 - t) * theta) / safe)
+    w1 = torch.where(near, t, torch.sin(t * theta) / safe)
+    return torch.nn.functional.normalize(w0 * x0 + w1 * x1, dim=-1)
+
+
+def quat_slerp(q0: Tensor, q1: Tensor, alpha: Tensor) -> Tensor:
+    """Shortest-arc slerp of unit quaternions (N,4) by alpha (N,)."""
+    q1 = torch.where((q0 * q1).sum(-1, keepdim=True) < 0, -q1, q1)
+    return slerp(q0, q1, alpha[:, None])

@@ -14,6 +14,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from padl.character.rotations import slerp as unit_slerp
+
 
 @dataclass
 class EmbeddingConfig:
@@ -110,15 +112,5 @@ def masked_mse(pred: Tensor, target: Tensor, valid: Tensor) -> Tensor:
 
 
 def slerp(z0: Tensor, z1: Tensor, t: float | Tensor) -> Tensor:
-    """Spherical interpolation between unit latents (..., D) at t in [0, 1]."""
-    z0 = F.normalize(z0, dim=-1)
-    z1 = F.normalize(z1, dim=-1)
-    t = torch.as_tensor(t, dtype=z0.dtype)
-    dot = (z0 * z1).sum(-1, keepdim=True).clamp(-1.0, 1.0)
-    theta = torch.acos(dot)
-    sin = torch.sin(theta)
-    near = sin.abs() < 1e-6
-    safe = torch.where(near, torch.ones_like(sin), sin)
-    w0 = torch.where(near, 1 - t, torch.sin((1 - t) * theta) / safe)
-    w1 = torch.where(near, t, torch.sin(t * theta) / safe)
-    return F.normalize(w0 * z0 + w1 * z1, dim=-1)
+    """Spherical interpolation between skill latents (..., D) at t in [0, 1] (normalised first)."""
+    return unit_slerp(F.normalize(z0, dim=-1), F.normalize(z1, dim=-1), t)

@@ -28,7 +28,8 @@ class EmbeddingTrainer:
         self.features = clip_features(self.library, cfg.rate)
         self.text_encoder = text_encoder or make_text_encoder(cfg.text_encoder)
         self.captions = {e.id: e.captions for e in self.dataset.clips}
-        self.caption_clip = torch.tensor([k for k, e in enumerate(self.dataset.clips) for _ in e.captions])
+        caption_clip = torch.tensor([k for k, e in enumerate(self.dataset.clips) for _ in e.captions])
+        self.clip_captions = [torch.nonzero(caption_clip == k)[:, 0] for k in range(len(self.dataset.clips))]
         self.caption_embeddings = self.text_encoder.encode([c for e in self.dataset.clips for c in e.captions])
         allf = torch.cat(self.features)
         torch.manual_seed(cfg.seed)
@@ -53,7 +54,7 @@ class EmbeddingTrainer:
         recon = masked_mse(m.decoder(z_all), x_all, v_all)
         # one caption of each main-batch clip, chosen at random; sub-sequences are reconstruction only
         choice = torch.stack([
-            torch.nonzero(self.caption_clip == c)[torch.randint(0, int((self.caption_clip == c).sum()), (1,), generator=g)][0, 0]
+            self.clip_captions[c][torch.randint(0, len(self.clip_captions[c]), (1,), generator=g)][0]
             for c in clips.tolist()
         ])
         z_text = m.text_head(self.caption_embeddings[choice])

@@ -32,6 +32,13 @@ class StepResult:
     state: SimState  # simulator state before the resets
 
 
+def non_foot_mask(layout) -> Tensor:
+    """(B,) bool: True for every body except the feet."""
+    mask = torch.ones(len(layout.body_names), dtype=torch.bool)
+    mask[torch.as_tensor(layout.foot_bodies)] = False
+    return mask
+
+
 def compute_fallen(
     root_height: Tensor, body_contact: Tensor, non_foot_mask: Tensor, fall_height: float, on_contact: bool
 ) -> Tensor:
@@ -51,9 +58,7 @@ class HumanoidEnv:
         self.obs_indices = observation_indices(sim.layout)
         self.obs_size = observation_size(self.obs_indices, sim.layout.num_dofs)
         self.action_size = self.actions.size
-        mask = torch.ones(len(sim.layout.body_names), dtype=torch.bool)
-        mask[torch.as_tensor(sim.layout.foot_bodies)] = False
-        self._non_foot = mask
+        self._non_foot = non_foot_mask(sim.layout)
         self._standing = torch.as_tensor(default_qpos(self.config.standing_height), dtype=torch.float64)
 
     def reset(self, env_ids: Tensor | None = None) -> Tensor:

@@ -18,7 +18,7 @@ from torch import Tensor
 
 from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.env.actions import action_to_pd_targets, make_action_mapping
-from padl.env.humanoid_env import compute_fallen
+from padl.env.humanoid_env import compute_fallen, non_foot_mask
 from padl.env.observations import observation_indices, observation_size, observe_state
 from padl.env.tasks.tasks import SkillTask
 from padl.motion.library import MotionLibrary
@@ -70,9 +70,7 @@ class SkillEnv:
         self.goal_dim = self.task.goal_dim
         self.obs_size = self.char_obs_size + self.goal_dim + self.latent_dim
         self.max_steps = max(1, round(self.config.episode_s / sim.control_dt))
-        non_foot = torch.ones(len(sim.layout.body_names), dtype=torch.bool)
-        non_foot[torch.as_tensor(sim.layout.foot_bodies)] = False
-        self._non_foot = non_foot
+        self._non_foot = non_foot_mask(sim.layout)
         self.clips = torch.zeros(self.num_envs, dtype=torch.long)
         self.steps = torch.zeros(self.num_envs, dtype=torch.long)
         self._standing = torch.as_tensor(default_qpos(), dtype=torch.float64)

@@ -22,6 +22,7 @@ from padl.character.rotations import (
     quat_mul,
     quat_normalize,
     quat_rotate,
+    quat_slerp,
     quat_to_exp_map,
 )
 from padl.env.observations import compute_character_observation, compute_key_points, observation_indices
@@ -55,20 +56,6 @@ class MotionState:
     @property
     def dof_vel(self) -> Tensor:
         return self.qvel[:, 6:]
-
-
-def slerp(q0: Tensor, q1: Tensor, alpha: Tensor) -> Tensor:
-    """Spherical interpolation of unit quaternions (N,4) by alpha (N,), shortest arc."""
-    dot = (q0 * q1).sum(-1, keepdim=True)
-    q1 = torch.where(dot < 0, -q1, q1)
-    dot = dot.abs().clamp(max=1.0)
-    theta = torch.acos(dot)
-    sin = torch.sin(theta)
-    a = alpha[:, None]
-    small = sin < 1e-6
-    w0 = torch.where(small, 1 - a, torch.sin((1 - a) * theta) / torch.where(small, 1.0, sin))
-    w1 = torch.where(small, a, torch.sin(a * theta) / torch.where(small, 1.0, sin))
-    return quat_normalize(w0 * q0 + w1 * q1)
 
 
 class MotionLibrary:
@@ -139,7 +126,7 @@ class MotionLibrary:
         a = alpha[:, None]
         q0, q1 = self.qpos[i0], self.qpos[i1]
         qpos = torch.cat(
-            ((1 - a) * q0[:, 0:3] + a * q1[:, 0:3], slerp(q0[:, 3:7], q1[:, 3:7], alpha),
+            ((1 - a) * q0[:, 0:3] + a * q1[:, 0:3], quat_slerp(q0[:, 3:7], q1[:, 3:7], alpha),
              (1 - a) * q0[:, 7:] + a * q1[:, 7:]),
             dim=1,
         )

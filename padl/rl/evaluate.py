@@ -37,7 +37,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
                              ("obs_norm", trainer.obs_norm), ("disc_norm", trainer.disc_norm)):
             module.load_state_dict(tensors[name])
         trainer.task_weight = float(tensors["task_weight"])
-        obs = env.reset()
+        obs = trainer.obs  # the trainer reset the environments
         returns, lengths = torch.zeros(n), torch.zeros(n)
         reached = torch.zeros(n, dtype=torch.bool)
         done_returns, done_lengths, falls, successes = [], [], [], []

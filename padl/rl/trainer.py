@@ -105,7 +105,7 @@ class SkillTrainer:
             buf["task_reward"].append(step.task_reward)
             self.episode_len += 1
             ended = step.terminated | step.truncated
-            self.finished_lengths += self.episode_len[ended].tolist()
+            self.finished_lengths = (self.finished_lengths + self.episode_len[ended].tolist())[-1000:]
             self.episode_len[ended] = 0
             self.obs = step.obs
         out = {k: torch.stack(v) for k, v in buf.items()}

@@ -66,6 +66,8 @@ class MujocoCpuSimulator(Simulator):
 
         self._obj_qadr = [int(m.jnt_qposadr[m.joint(block_body_name(c)).id]) for c in self.object_names]
         self._obj_vadr = [int(m.jnt_dofadr[m.joint(block_body_name(c)).id]) for c in self.object_names]
+        self._obj_qpos_idx = torch.tensor(self._obj_qadr, dtype=torch.long)[:, None] + torch.arange(7)
+        self._obj_qvel_idx = torch.tensor(self._obj_vadr, dtype=torch.long)[:, None] + torch.arange(6)
         contact_adr = [int(m.sensor_adr[m.sensor(f"contact_{b}").id]) for b in BODY_NAMES]
         if contact_adr != list(range(contact_adr[0], contact_adr[0] + len(BODY_NAMES))):
             raise ValueError("contact sensors must be consecutive, in body order")
@@ -127,7 +129,6 @@ class MujocoCpuSimulator(Simulator):
             if read_out:
                 self._sensors[share] = self._out_sensors[share, -1]
                 self._update_poses(share, self._kinematics[i])
-                self._readout[share, self._cols["contact"]] = self._sensors[share, self._contact_slice] > 0
 
         return job
 
@@ -153,6 +154,16 @@ class MujocoCpuSimulator(Simulator):
         self._features[rows] = feats
         self._readout[rows, self._cols["qpos"]] = self._state[rows, q0 : q0 + self.model.nq]
         self._readout[rows, self._cols["qvel"]] = self._state[rows, v0 : v0 + self.model.nv]
+        self._readout[rows, self._cols["contact"]] = self._sensors[rows, self._contact_slice] > 0
+
+    def _evaluate_contacts(self, env_ids: np.ndarray) -> None:
+        """Contact sensors of environments `env_ids` at their current state (after resets)."""
+        m, d = self.model, self._scratch
+        for i in env_ids:
+            mujoco.mj_setState(m, d, self._state[i], _STATE)
+            mujoco.mj_fwdPosition(m, d)
+            mujoco.mj_sensorPos(m, d)  # contact sensors need only the position stage
+            self._sensors[i] = d.sensordata
 
     # --- resets and read-out ----------------------------------------------------
     def _reset_envs(self, env_ids, qpos, qvel, object_qpos, object_qvel) -> None:
@@ -171,24 +182,16 @@ class MujocoCpuSimulator(Simulator):
         for adr in [0, *self._obj_qadr]:  # unit quaternions for the root and the blocks
             quat = rows[:, q0 + adr + 3 : q0 + adr + 7]
             quat /= np.sqrt(np.einsum("ij,ij->i", quat, quat))[:, None]
-        d = self._scratch
-        for row, i in zip(rows, ids):  # contact sensors at the reset state
-            mujoco.mj_setState(m, d, row, _STATE)
-            mujoco.mj_fwdPosition(m, d)
-            mujoco.mj_sensorPos(m, d)  # contact sensors need only the position stage
-            self._sensors[i] = d.sensordata
         self._state[ids] = rows
+        self._evaluate_contacts(ids)
         self._update_poses(ids, self._reset_kinematics)
-        self._readout[ids, self._cols["contact"]] = self._sensors[ids, self._contact_slice] > 0
 
     def _read_state(self) -> SimState:
         buf = torch.from_numpy(self._readout.copy())  # one private copy; the fields are views of it
         c, n, nb = self._cols, self.num_envs, len(BODY_NAMES)
         qpos, qvel = buf[:, c["qpos"]], buf[:, c["qvel"]]
         if self.num_objects:
-            qadr = torch.tensor(self._obj_qadr)[:, None] + torch.arange(7)
-            vadr = torch.tensor(self._obj_vadr)[:, None] + torch.arange(6)
-            object_qpos, object_qvel = qpos[:, qadr], qvel[:, vadr]  # (N,K,7), (N,K,6)
+            object_qpos, object_qvel = qpos[:, self._obj_qpos_idx], qvel[:, self._obj_qvel_idx]  # (N,K,7), (N,K,6)
             objects = (
                 object_qpos[..., 0:3], object_qpos[..., 3:7], object_qvel[..., 0:3],
                 quat_rotate(object_qpos[..., 3:7], object_qvel[..., 3:6]),
@@ -220,14 +223,8 @@ class MujocoCpuSimulator(Simulator):
     def restore_physics_state(self, saved: np.ndarray, read_out: bool = True) -> None:
         self._state[:] = saved
         if read_out:  # body poses, features and contact flags of the restored states
-            d = self._scratch
-            for i, row in enumerate(self._state):
-                mujoco.mj_setState(self.model, d, row, _STATE)
-                mujoco.mj_fwdPosition(self.model, d)
-                mujoco.mj_sensorPos(self.model, d)
-                self._sensors[i] = d.sensordata
+            self._evaluate_contacts(np.arange(self.num_envs))
             self._update_poses(slice(None), self._reset_kinematics)
-            self._readout[:, self._cols["contact"]] = self._sensors[:, self._contact_slice] > 0
 
     def full_qpos(self, env: int) -> np.ndarray:
         """The complete MuJoCo qpos of one environment (character and objects), for rendering."""

@@ -13,16 +13,19 @@ from padl.motion.clip import Clip
 from padl.viz.render import RenderConfig, render_qpos
 
 
+def frame_qpos(model, clip: Clip, k: int) -> np.ndarray:
+    """The full model qpos (objects at rest) with the character at clip frame k."""
+    q = model.qpos0.copy()
+    q[: clip.qpos.shape[1]] = clip.qpos[k]
+    return q
+
+
 def clip_frames(clip: Clip, model, fps: float | None = None) -> Iterator[np.ndarray]:
     """Full-model qpos for each video frame of a clip (nearest clip frame at the video rate)."""
     fps = fps or clip.fps
     count = max(1, int(round(clip.duration * fps)) + 1)
-    base = model.qpos0.copy()
     for i in range(count):
-        k = min(clip.num_frames - 1, int(round(i / fps * clip.fps)))
-        q = base.copy()
-        q[: clip.qpos.shape[1]] = clip.qpos[k]
-        yield q
+        yield frame_qpos(model, clip, min(clip.num_frames - 1, int(round(i / fps * clip.fps))))
 
 
 def render_clip_video(clip: Clip, model, out: Path, config: RenderConfig) -> int:
@@ -38,12 +41,7 @@ def render_filmstrip(clip: Clip, model, out: Path, config: RenderConfig, count: 
     if out.suffix.lower() != ".png":
         raise PadlError(f"--filmstrip must end in .png, got {out.name!r}")
     picks = np.linspace(0, clip.num_frames - 1, count).round().astype(int)
-    base = model.qpos0.copy()
-    qs = []
-    for k in picks:
-        q = base.copy()
-        q[: clip.qpos.shape[1]] = clip.qpos[k]
-        qs.append(q)
+    qs = [frame_qpos(model, clip, int(k)) for k in picks]
     strip = np.concatenate(list(render_qpos(model, qs, config)), axis=1)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.stem}.partial.png")

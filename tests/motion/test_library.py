@@ -8,7 +8,8 @@ from padl.character.layout import load_character_model
 from padl.character.rotations import quat_rotate
 from padl.motion.clip import Clip, save_clip
 from padl.motion.dataset import ClipEntry, Dataset, load_dataset, save_dataset
-from padl.motion.library import MotionLibrary, slerp
+from padl.character.rotations import quat_slerp as slerp
+from padl.motion.library import MotionLibrary
 from tests.motion.helpers import smooth_motion
 
 
