@@ -7,6 +7,10 @@
   order (MuJoCo composes them as R = Rx(a) Ry(b) Rz(c)). Elbows and knees are
   one hinge about y. Joint limits come from humanoid3d.txt with its axes mapped
   into padl's frame (x -> x, y -> z, z -> -y).
+  The abdomen hinges carry more armature (0.05) than the rest (0.02): with
+  0.02 its stiff, torque-limited servo (kp 1000, limit 200 N m) drove the
+  implicitfast integrator unstable under random actions (MuJoCo's bad-QACC
+  restart about once per 120 control steps; none in 48k steps with 0.05).
   PD control: position actuators (kp = stiffness, kv = damping) whose target
   range is the joint range; forces are capped at humanoid3d's torque limits.
 -->
@@ -54,9 +58,9 @@
       <geom name="pelvis" type="sphere" size="0.09" pos="0 0 0.07" mass="6"/>
 
       <body name="torso" pos="0 0 0.236151">
-        <joint name="abdomen_x" axis="1 0 0" range="-1.2 1.2"/>
-        <joint name="abdomen_y" axis="0 1 0" range="-1.2 1.2"/>
-        <joint name="abdomen_z" axis="0 0 1" range="-1.2 1.2"/>
+        <joint name="abdomen_x" axis="1 0 0" range="-1.2 1.2" armature="0.05"/>
+        <joint name="abdomen_y" axis="0 1 0" range="-1.2 1.2" armature="0.05"/>
+        <joint name="abdomen_z" axis="0 0 1" range="-1.2 1.2" armature="0.05"/>
         <geom name="torso" type="sphere" size="0.11" pos="0 0 0.12" mass="14"/>
 
         <body name="head" pos="0 0 0.223894">

@@ -28,7 +28,7 @@ class EnvConfig:
 @dataclass
 class StepResult:
     obs: Tensor  # (N, 140) observation after the step (after resets for fallen envs)
-    fallen: Tensor  # (N,) bool, environments that fell this step and were reset
+    fallen: Tensor  # (N,) bool, environments that fell (or the physics restarted) this step and were reset
     state: SimState  # simulator state before the resets
 
 
@@ -47,6 +47,13 @@ def compute_fallen(
     if on_contact:
         fallen = fallen | (body_contact & non_foot_mask).any(dim=-1)
     return fallen
+
+
+def physics_restarted(state: SimState) -> Tensor:
+    """(N,) bool: environments the physics engine restarted this step (see `SimState.unstable`)."""
+    if state.unstable is None:
+        return torch.zeros(state.root_pos.shape[0], dtype=torch.bool)
+    return state.unstable
 
 
 class HumanoidEnv:
@@ -87,7 +94,7 @@ class HumanoidEnv:
         fallen = compute_fallen(
             state.root_pos[:, 2], state.body_contact, self._non_foot,
             self.config.fall_height, self.config.fall_on_contact,
-        )
+        ) | physics_restarted(state)
         after = state
         if fallen.any():
             self._reset_standing(fallen.nonzero()[:, 0])

@@ -5,8 +5,9 @@ episode an environment draws a clip (by dataset weight); z is that clip's
 motion latent, the clip supplies the discriminator's positives, and (with
 probability `rsi_prob`) the episode starts from a random state of it
 (reference-state initialisation); otherwise from the standing pose. Episodes end
-on a fall (a non-foot body on the floor, or the pelvis below `fall_height`) and
-are truncated after `episode_s` seconds.
+on a fall (a non-foot body on the floor, or the pelvis below `fall_height`) or
+when the physics engine restarted the environment after an instability, and are
+truncated after `episode_s` seconds.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from torch import Tensor
 
 from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.env.actions import action_to_pd_targets, make_action_mapping
-from padl.env.humanoid_env import compute_fallen, non_foot_mask
+from padl.env.humanoid_env import compute_fallen, non_foot_mask, physics_restarted
 from padl.env.observations import observation_indices, observation_size, observe_state
 from padl.env.tasks.tasks import SkillTask
 from padl.motion.library import MotionLibrary
@@ -41,12 +42,13 @@ class SkillStep:
     char_obs_next: Tensor  # (N, 140) s' before any reset
     clips: Tensor  # (N,) clip of each environment during this step
     latents: Tensor  # (N, D) z during this step
-    terminated: Tensor  # (N,) bool: fell, or the task ended the episode
+    terminated: Tensor  # (N,) bool: fell, the task ended the episode, or the physics restarted
     fell: Tensor  # (N,) bool: fell
     truncated: Tensor  # (N,) bool: reached the episode length
     task_reward: Tensor  # (N,) r_task of the state the step reached
     success: Tensor  # (N,) bool: the task's success test on that state
     state: SimState  # before resets
+    unstable: Tensor | None = None  # (N,) bool: the physics engine restarted the environment
 
 
 class SkillEnv:
@@ -108,7 +110,8 @@ class SkillEnv:
         self.steps += 1
         fell = compute_fallen(state.root_pos[:, 2], state.body_contact, self._non_foot,
                               self.config.fall_height, self.config.fall_on_contact)
-        terminated = fell | self.task.terminate(state)
+        unstable = physics_restarted(state)
+        terminated = fell | self.task.terminate(state) | unstable
         truncated = (self.steps >= self.max_steps) & ~terminated
         task_reward, success = self.task.reward(state), self.task.success(state)
         pre_reset = self._policy_obs(next_obs, state)
@@ -121,4 +124,4 @@ class SkillEnv:
             obs = self._policy_obs(char_obs, after)
         self._char_obs = char_obs
         return SkillStep(obs, pre_reset, prev_obs, next_obs, clips, latents, terminated, fell, truncated,
-                         task_reward, success, state)
+                         task_reward, success, state, unstable)

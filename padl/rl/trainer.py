@@ -85,6 +85,7 @@ class SkillTrainer:
         buf: dict[str, list[Tensor]] = {k: [] for k in
                                         ("obs", "actions", "logp", "values", "next_values", "s", "s2", "z", "clips", "done",
                                          "task_reward")}
+        restarts = 0
         for _ in range(h):
             self.obs_norm.update(self.obs)
             x = self.obs_norm(self.obs)
@@ -103,6 +104,8 @@ class SkillTrainer:
             buf["clips"].append(step.clips)
             buf["done"].append(step.terminated)  # truncations bootstrap from next_values
             buf["task_reward"].append(step.task_reward)
+            if step.unstable is not None:
+                restarts += int(step.unstable.sum())
             self.episode_len += 1
             ended = step.terminated | step.truncated
             self.finished_lengths = (self.finished_lengths + self.episode_len[ended].tolist())[-1000:]
@@ -119,7 +122,7 @@ class SkillTrainer:
         self.samples += h * env.num_envs
         return {"obs": flat(out["obs"]), "actions": flat(out["actions"]), "logp": flat(out["logp"]),
                 "adv": flat(adv), "ret": flat(ret), "s": s, "s2": s2, "z": z, "clips": flat(out["clips"]),
-                "reward": r_skill, "task_reward": out["task_reward"]}
+                "reward": r_skill, "task_reward": out["task_reward"], "physics_restarts": restarts}
 
     def update(self, batch: dict[str, Tensor]) -> dict[str, float]:
         p = self.cfg.ppo
@@ -281,6 +284,7 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
         row = {"samples": trainer.samples, "skill_reward": round(batch["reward"].mean().item(), 4),
                "task_reward": round(batch["task_reward"].mean().item(), 4), "task_weight": round(trainer.task_weight, 4),
                "episode_steps": round(sum(lengths) / len(lengths), 2) if lengths else None,
+               "physics_restarts": batch["physics_restarts"],
                **{k: round(v, 5) for k, v in stats.items()}}
         history.append(row)
         for key, value in row.items():

@@ -42,6 +42,9 @@ class SimState:
     heading_features (N, 12 + 6 J + 3 K) or None: a backend may compute the
     heading-frame parts of the observation natively; they then equal
     `padl.env.observations.compute_heading_features` of this state.
+    unstable (N,) bool or None: the physics engine hit a NaN or a huge acceleration
+    during the last step and restarted the environment from the model's default
+    state (the rest of this state then describes that restart, not a motion).
     """
 
     root_pos: Tensor
@@ -58,6 +61,7 @@ class SimState:
     object_lin_vel: Tensor
     object_ang_vel: Tensor
     heading_features: Tensor | None = None
+    unstable: Tensor | None = None
 
     def character_qpos(self) -> Tensor:
         """(N, 38): root position, root quaternion, 31 hinge angles."""

@@ -12,6 +12,12 @@ environments (`padl.sim.batch_kinematics`).
 
 Contacts: the model's contact sensors, evaluated by MuJoCo at the start of the
 last substep (for a freshly reset environment: at its reset state).
+
+Instability: when MuJoCo meets a NaN or huge acceleration it restarts that
+environment from the model's default state and sets its clock back to 0. Reset
+environments start their clock at `_RESET_TIME` > 0, so a step whose clock went
+backwards is reported in `SimState.unstable` (the environment layer ends those
+episodes).
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ from padl.sim.spin_pool import SpinPool
 from padl.sim.scene import SceneConfig, block_body_name, build_scene_model
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_RESET_TIME = 1.0  # seconds on an environment's clock after a reset (a physics restart sets it to 0)
 
 
 class MujocoCpuSimulator(Simulator):
@@ -61,6 +68,7 @@ class MujocoCpuSimulator(Simulator):
         self._scratch = scratch
         self._template = np.zeros(self._nstate)
         mujoco.mj_getState(m, scratch, self._template, _STATE)
+        self._template[0] = _RESET_TIME
         if not np.allclose(self._template[self._qpos_at : self._qpos_at + m.nq], m.qpos0):
             raise RuntimeError("unexpected MuJoCo state layout")
 
@@ -87,6 +95,7 @@ class MujocoCpuSimulator(Simulator):
         self._out_state = np.zeros((n, self.substeps, self._nstate))
         self._out_sensors = np.zeros((n, self.substeps, m.nsensordata))
         self._sensors = np.zeros((n, m.nsensordata))
+        self._unstable = np.zeros(n, dtype=bool)
 
         # one kinematics model per thread share, a small one for the few environments a reset touches
         self._kinematics = [
@@ -125,8 +134,10 @@ class MujocoCpuSimulator(Simulator):
                 self._models[share], self._thread_datas[i], self._state[share], self._ctrl[share],
                 nstep=nstep, skip_checks=True, state=self._out_state[share], sensordata=self._out_sensors[share],
             )
+            restarted = self._out_state[share, -1, 0] < self._state[share, 0]  # the clock went back to 0
             self._state[share] = self._out_state[share, -1]
             if read_out:
+                self._unstable[share] = restarted
                 self._sensors[share] = self._out_sensors[share, -1]
                 self._update_poses(share, self._kinematics[i])
 
@@ -183,6 +194,7 @@ class MujocoCpuSimulator(Simulator):
             quat = rows[:, q0 + adr + 3 : q0 + adr + 7]
             quat /= np.sqrt(np.einsum("ij,ij->i", quat, quat))[:, None]
         self._state[ids] = rows
+        self._unstable[ids] = False
         self._evaluate_contacts(ids)
         self._update_poses(ids, self._reset_kinematics)
 
@@ -215,6 +227,7 @@ class MujocoCpuSimulator(Simulator):
             object_lin_vel=objects[2],
             object_ang_vel=objects[3],
             heading_features=buf[:, c["feat"]],
+            unstable=torch.from_numpy(self._unstable.copy()),
         )
 
     def save_physics_state(self) -> np.ndarray:

@@ -32,3 +32,18 @@ def test_env_steps_and_resets_fallen_characters():
                     result.fallen
                 ][:, env._non_foot].any()
         assert falls > 0  # strong random actions topple the character
+
+
+def test_env_resets_an_environment_the_physics_restarted():
+    from padl.character.layout import QPOS_SIZE, default_qpos
+    from padl.sim import SimConfig, make_simulator
+
+    with make_simulator(SimConfig(num_envs=2)) as sim:
+        env = HumanoidEnv(sim)
+        env.reset()
+        qvel = torch.zeros(1, QPOS_SIZE - 1, dtype=torch.float64)
+        qvel[0, 20] = 1e11
+        sim.reset(torch.tensor([0]), torch.as_tensor(default_qpos()).unsqueeze(0), qvel)
+        out = env.step(torch.zeros(2, env.action_size))
+        assert out.fallen.tolist() == [True, False]
+        assert out.state.unstable.tolist() == [True, False]

@@ -189,3 +189,32 @@ def test_save_and_restore_physics_state():
         b = _run(sim, 10, seed=2)
     assert torch.equal(a, b)
     assert isinstance(saved, np.ndarray)
+
+
+def test_physics_restart_after_an_instability_is_reported():
+    # a hinge rate beyond MuJoCo's limit makes it restart that environment from the model default
+    with make_simulator(SimConfig(num_envs=3)) as sim:
+        qpos, qvel = _standing(3)
+        qvel[1, 6 + 10] = 1e11
+        sim.reset(torch.arange(3), qpos, qvel)
+        sim.step(torch.zeros(3, 31))
+        st = sim.get_state()
+        assert st.unstable.tolist() == [False, True, False]
+        assert torch.isfinite(st.dof_vel).all()
+        sim.step(torch.zeros(3, 31))  # the restarted environment steps on normally
+        assert not sim.get_state().unstable.any()
+
+
+def test_abdomen_servo_stays_stable_under_random_targets():
+    # regression: with armature 0.02 on the abdomen, random actions hit MuJoCo's bad-QACC restart
+    # about once per ~120 control steps (16 characters x 600 steps -> ~80 restarts)
+    from padl.env.actions import action_to_pd_targets, make_action_mapping
+
+    with make_simulator(SimConfig(num_envs=16)) as sim:
+        amap = make_action_mapping(sim.layout)
+        gen = torch.Generator().manual_seed(0)
+        restarts = 0
+        for _ in range(600):
+            sim.step(action_to_pd_targets(0.5 * torch.randn(16, amap.size, generator=gen), amap))
+            restarts += int(sim.get_state().unstable.sum())
+        assert restarts <= 1
