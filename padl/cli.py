@@ -229,8 +229,7 @@ def _cmd_train(args: argparse.Namespace) -> None:
     from padl.embedding.space import default_checkpoint_dir
     from padl.motion.dataset import load_dataset
     from padl.motion.library import MotionLibrary
-    from padl.rl.networks import NetworkConfig
-    from padl.rl.trainer import TrainConfig, make_env, train_skill
+    from padl.rl.trainer import TrainConfig, make_env, preset_config, train_skill
 
     out = Path(args.out)
     if args.init and args.resume:
@@ -249,15 +248,18 @@ def _cmd_train(args: argparse.Namespace) -> None:
     else:
         if (out / "model.pt").exists():
             raise PadlError(f"{out} already holds a run; use --resume to continue it")
-        cfg = TrainConfig(task=args.task, num_envs=args.num_envs, samples=args.samples, seed=args.seed,
-                          network=NetworkConfig(preset=args.preset))
+        cfg = preset_config(args.preset, task=args.task, num_envs=args.num_envs, samples=args.samples,
+                            seed=args.seed)
         cfg = apply_overrides(cfg, args.set)
     torch.set_num_threads(1)
     latents = read_checkpoint(Path(args.embedding) if args.embedding else default_checkpoint_dir())[1]["clip_latents"]
     library = MotionLibrary(load_dataset(Path(args.dataset) if args.dataset else None))
     if latents.shape[0] != library.num_clips:
         raise PadlError("the embedding checkpoint and the dataset have different clips")
-    sim, env = make_env(cfg, library, latents)
+    try:
+        sim, env = make_env(cfg, library, latents)
+    except ValueError as exc:
+        raise PadlError(str(exc)) from None
     with sim:
         try:
             metrics = train_skill(env, cfg, out, resume=args.resume, init=init)

@@ -40,12 +40,19 @@ def non_foot_mask(layout) -> Tensor:
 
 
 def compute_fallen(
-    root_height: Tensor, body_contact: Tensor, non_foot_mask: Tensor, fall_height: float, on_contact: bool
+    root_height: Tensor, body_contact: Tensor, non_foot_mask: Tensor, fall_height: float | Tensor, on_contact: bool,
+    body_height: Tensor | None = None, contact_height: float | None = None,
 ) -> Tensor:
-    """(N,), (N,B) bool, (B,) bool -> (N,) bool: pelvis too low or a non-foot body on the floor."""
+    """(N,), (N,B) bool, (B,) bool -> (N,) bool: the pelvis below `fall_height` (a number or
+    one per environment) or a non-foot body on the floor. With `contact_height` (ASE's
+    rule), a non-foot contact counts only while some non-foot body's origin, `body_height`
+    (N,B), is below that height (so a sword tip or a hand brushing the floor is no fall)."""
     fallen = root_height < fall_height
     if on_contact:
-        fallen = fallen | (body_contact & non_foot_mask).any(dim=-1)
+        touching = (body_contact & non_foot_mask).any(dim=-1)
+        if contact_height is not None:
+            touching = touching & ((body_height < contact_height) & non_foot_mask).any(dim=-1)
+        fallen = fallen | touching
     return fallen
 
 

@@ -28,10 +28,26 @@ from padl.sim.base import Simulator, SimState
 
 @dataclass
 class SkillEnvConfig:
+    """`paper_env_config()` gives the issue's / paper's choices; the defaults are the
+    sample-efficiency switches measured on this CPU (docs/training.md)."""
+
     episode_s: float = 10.0
     rsi_prob: float = 0.9
     fall_height: float = 0.3
     fall_on_contact: bool = True
+    # None: any non-foot body touching the floor is a fall; a height (m): only while some
+    # non-foot body's origin is below it (ASE's rule: a sword or hand brushing the floor is no fall)
+    fall_contact_height: float | None = 0.15
+    # lower the pelvis threshold for clips whose reference goes lower (crawl, roll, get-ups):
+    # min(fall_height, the clip's lowest pelvis height - clip_fall_margin)
+    clip_fall_height: bool = True
+    clip_fall_margin: float = 0.1
+    # action 0 -> "default_pose" (straight elbows and knees) or "mid_range" of each 1-DoF joint
+    action_offset: str = "default_pose"
+
+
+def paper_env_config() -> SkillEnvConfig:
+    return SkillEnvConfig(fall_contact_height=None, clip_fall_height=False, action_offset="mid_range")
 
 
 @dataclass
@@ -61,7 +77,7 @@ class SkillEnv:
         self.generator = generator or torch.Generator().manual_seed(0)
         self.clip_latents = clip_latents.float()
         self.num_envs = sim.num_envs
-        self.actions = make_action_mapping(sim.layout)
+        self.actions = make_action_mapping(sim.layout, self.config.action_offset)
         self.action_size = self.actions.size
         self.obs_indices = observation_indices(sim.layout)
         self.char_obs_size = observation_size(self.obs_indices, sim.layout.num_dofs)
@@ -73,6 +89,9 @@ class SkillEnv:
         self.obs_size = self.char_obs_size + self.goal_dim + self.latent_dim
         self.max_steps = max(1, round(self.config.episode_s / sim.control_dt))
         self._non_foot = non_foot_mask(sim.layout)
+        clip_low = library.min_root_height.float() - self.config.clip_fall_margin
+        self._clip_fall_height = (clip_low.clamp(max=self.config.fall_height) if self.config.clip_fall_height
+                                  else torch.full_like(clip_low, self.config.fall_height))
         self.clips = torch.zeros(self.num_envs, dtype=torch.long)
         self.steps = torch.zeros(self.num_envs, dtype=torch.long)
         self._standing = torch.as_tensor(default_qpos(), dtype=torch.float64)
@@ -109,7 +128,8 @@ class SkillEnv:
         next_obs = observe_state(state, self.obs_indices)
         self.steps += 1
         fell = compute_fallen(state.root_pos[:, 2], state.body_contact, self._non_foot,
-                              self.config.fall_height, self.config.fall_on_contact)
+                              self._clip_fall_height[clips], self.config.fall_on_contact,
+                              state.body_pos[..., 2], self.config.fall_contact_height)
         unstable = physics_restarted(state)
         terminated = fell | self.task.terminate(state) | unstable
         truncated = (self.steps >= self.max_steps) & ~terminated

@@ -76,7 +76,12 @@ class MotionLibrary:
         self.tree = kinematic_tree(model)
         pos, rot = forward_kinematics(self.qpos, self.tree)
         # how far each frame's body reaches below the floor (0 if it does not)
-        self.frame_depth = (-lowest_body_points(pos, rot).amin(dim=1)).clamp(min=0.0)
+        low = lowest_body_points(pos, rot)
+        self.frame_depth = (-low.amin(dim=1)).clamp(min=0.0)
+        # the lowest pelvis height of each clip (after that lift)
+        root_height = self.qpos[:, 2] + self.frame_depth
+        clip_of_frame = torch.repeat_interleave(torch.arange(len(clips)), self.num_frames)
+        self.min_root_height = torch.stack([root_height[clip_of_frame == c].amin() for c in range(len(clips))])
         self.obs_indices = observation_indices(default_layout())
 
     @property

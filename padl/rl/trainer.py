@@ -19,9 +19,9 @@ from torch import Tensor
 
 from padl.config import config_to_dict
 from padl.embedding.checkpoint import write_checkpoint
-from padl.env.skill_env import SkillEnv, SkillEnvConfig
+from padl.env.skill_env import SkillEnv, SkillEnvConfig, paper_env_config
 from padl.rl.discriminator import JointDiscriminator, discriminator_loss, skill_reward
-from padl.rl.networks import GaussianPolicy, NetworkConfig, ValueNet
+from padl.rl.networks import PRESETS, GaussianPolicy, NetworkConfig, ValueNet
 from padl.rl.normalizer import RunningNormalizer
 from padl.env.tasks.rewards import update_task_weight
 from padl.env.tasks.tasks import make_task
@@ -234,6 +234,16 @@ class SkillTrainer:
 
     def save(self, out: Path, metrics: dict) -> None:
         write_checkpoint(out, {"train": config_to_dict(self.cfg)}, self.state_tensors(), metrics)
+
+
+def preset_config(preset: str, **kwargs) -> TrainConfig:
+    """`paper`: the paper's network sizes and the issue's environment rules (mid-range action
+    offset, any non-foot floor contact is a fall, one pelvis threshold); `cpu`: a smaller
+    network and the environment switches measured to learn faster here (docs/training.md)."""
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r} (known: {', '.join(PRESETS)})")
+    env = paper_env_config() if preset == "paper" else SkillEnvConfig()
+    return TrainConfig(network=NetworkConfig(preset=preset), env=env, **kwargs)
 
 
 def make_env(cfg: "TrainConfig", library, latents: Tensor, num_envs: int | None = None, seed: int | None = None):

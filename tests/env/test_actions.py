@@ -60,3 +60,27 @@ def test_exp_map_with_two_axes_decomposes_exactly():
     q_expected = exp_map_to_quat(a[0, neck : neck + 3] * MAP.exp_scale[1].double())
     assert torch.allclose(q_target, q_expected, atol=1e-9) or torch.allclose(q_target, -q_expected, atol=1e-9)
     assert abs(MAP.exp_scale[1].item() - 1.0) < 1e-6 and t.abs().max() < math.pi / 2
+
+
+def test_default_pose_offset_keeps_hinges_straight_at_zero_and_reaches_the_largest_limit():
+    mapping = make_action_mapping(LAYOUT, "default_pose")
+    assert torch.equal(action_to_pd_targets(torch.zeros(1, 31), mapping), torch.zeros(1, 31))
+    knee, elbow = NAMES.index("right_knee"), NAMES.index("right_elbow")
+    a = torch.zeros(3, 31)
+    a[0, knee], a[1, knee], a[2, elbow] = 0.5, -1.0, -1.0
+    t = action_to_pd_targets(a, mapping)
+    # knees bend over [0, pi], elbows over [-pi, 0]: |a| = 1 is a full bend
+    assert abs(LAYOUT.dof_low[knee]) < 1e-6 and abs(LAYOUT.dof_high[knee] - 3.14) < 0.01
+    assert abs(t[0, knee].item() - 0.5 * LAYOUT.dof_high[knee]) < 1e-6
+    assert t[1, knee] == 0.0  # the other way is clipped at the limit
+    assert abs(t[2, elbow].item() - LAYOUT.dof_low[elbow]) < 1e-6 and LAYOUT.dof_low[elbow] < -3.0
+    # 3-DoF joints are the same under both offsets
+    b = 0.3 * torch.randn(4, 31, generator=torch.Generator().manual_seed(0))
+    both = [action_to_pd_targets(b, m) for m in (MAP, mapping)]
+    assert torch.allclose(both[0][:, MAP.three_dof], both[1][:, MAP.three_dof])
+    try:
+        make_action_mapping(LAYOUT, "sideways")
+    except ValueError:
+        pass
+    else:
+        raise AssertionError("an unknown offset must be refused")

@@ -47,3 +47,17 @@ def test_env_resets_an_environment_the_physics_restarted():
         out = env.step(torch.zeros(2, env.action_size))
         assert out.fallen.tolist() == [True, False]
         assert out.state.unstable.tolist() == [True, False]
+
+
+def test_compute_fallen_with_ase_contact_height_and_per_env_pelvis_threshold():
+    mask = torch.tensor([True, True, False])  # bodies 0, 1 count; body 2 is a foot
+    contact = torch.tensor([[False, True, True], [False, True, False], [False, False, False]])
+    heights = torch.tensor([[0.9, 0.5, 0.0], [0.9, 0.1, 0.0], [0.25, 0.9, 0.0]])
+    root = heights[:, 0]
+    # the issue's rule: any non-foot contact falls
+    assert compute_fallen(root, contact, mask, 0.3, True).tolist() == [True, True, True]
+    # ASE's: only while a non-foot body is below 0.15 m (row 0's body 1 touches but is at 0.5 m)
+    assert compute_fallen(root, contact, mask, 0.3, True, heights, 0.15).tolist() == [False, True, True]
+    # per-environment pelvis thresholds (a crawl clip may go lower)
+    low = torch.tensor([0.3, 0.3, 0.2])
+    assert compute_fallen(root, contact, mask, low, True, heights, 0.15).tolist() == [False, True, False]

@@ -1,7 +1,7 @@
 import torch
 
 from padl.embedding.space import SkillSpace
-from padl.env.skill_env import SkillEnv, SkillEnvConfig
+from padl.env.skill_env import SkillEnv, SkillEnvConfig, paper_env_config
 from padl.motion.dataset import load_dataset
 from padl.motion.library import MotionLibrary
 from padl.sim import SimConfig, make_simulator
@@ -39,3 +39,26 @@ def test_episodes_rsi_latents_and_termination():
         assert env.max_steps == 15
         assert truncations + terminations > 6  # episodes ended and restarted
         assert terminations > 0  # the zero action does not keep the character up
+
+
+def test_clip_fall_height_follows_each_clips_lowest_pelvis():
+    library = MotionLibrary(load_dataset())
+    latents = _latents()
+    walk, roll = library.index("walk"), library.index("roll")
+    with make_simulator(SimConfig(num_envs=2)) as sim:
+        env = SkillEnv(sim, library, latents, SkillEnvConfig())
+        paper = SkillEnv(sim, library, latents, paper_env_config())
+    low = library.min_root_height
+    assert 0.1 < low[roll] < 0.3 < 0.8 < low[walk]  # the roll goes low, the walk does not
+    assert env._clip_fall_height[walk] == 0.3
+    assert abs(env._clip_fall_height[roll].item() - (low[roll].item() - 0.1)) < 1e-6
+    assert (paper._clip_fall_height == 0.3).all()
+    assert env.actions.one_mid.abs().max() == 0 and paper.actions.one_mid.abs().min() > 1.0
+
+
+def test_presets_choose_network_and_environment_rules():
+    from padl.rl.trainer import preset_config
+
+    cpu, paper = preset_config("cpu", task="facing"), preset_config("paper")
+    assert cpu.task == "facing" and cpu.network.hidden == (256, 256) and cpu.env.action_offset == "default_pose"
+    assert paper.network.hidden == (1024, 1024, 512) and paper.env == paper_env_config()
