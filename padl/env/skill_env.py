@@ -44,6 +44,10 @@ class SkillEnvConfig:
     clip_fall_margin: float = 0.1
     # action 0 -> "default_pose" (straight elbows and knees) or "mid_range" of each 1-DoF joint
     action_offset: str = "default_pose"
+    # DeepMimic-style tracking reward of episodes started from a reference state:
+    # exp(-track_scale * sum over hinges of (angle - the clip's angle at the episode's phase)^2);
+    # computed only when the trainer gives it a weight (PPOConfig.track_weight)
+    track_scale: float = 2.0
 
 
 def paper_env_config() -> SkillEnvConfig:
@@ -65,6 +69,7 @@ class SkillStep:
     success: Tensor  # (N,) bool: the task's success test on that state
     state: SimState  # before resets
     unstable: Tensor | None = None  # (N,) bool: the physics engine restarted the environment
+    track_reward: Tensor | None = None  # (N,) DeepMimic-style pose tracking reward (0 without a reference)
 
 
 class SkillEnv:
@@ -96,6 +101,19 @@ class SkillEnv:
         self.steps = torch.zeros(self.num_envs, dtype=torch.long)
         self._standing = torch.as_tensor(default_qpos(), dtype=torch.float64)
         self._char_obs = torch.zeros(self.num_envs, self.char_obs_size)
+        self.ref_start = torch.zeros(self.num_envs, dtype=torch.float64)  # clip time the episode started at
+        self.tracked = torch.zeros(self.num_envs, dtype=torch.bool)  # started from the clip (RSI)
+        self.compute_tracking = False  # set by a trainer that weights the tracking reward
+
+    def tracking_reward(self, state: SimState, clips: Tensor, steps: Tensor) -> Tensor:
+        """(N,) exp(-track_scale * sum (q - q_ref)^2) over the hinges, q_ref the clip's pose at
+        the episode's phase (looping clips wrap); 0 for episodes not started from the clip."""
+        lib = self.library
+        t = self.ref_start + steps.double() * self.sim.control_dt
+        t = torch.where(lib.loop[clips], torch.remainder(t, lib.duration[clips].clamp(min=1e-6)), t)
+        ref = lib.state(clips, t).qpos[:, 7:].float()
+        err = (state.dof_pos - ref).square().sum(dim=-1)
+        return torch.exp(-self.config.track_scale * err) * self.tracked.float()
 
     def _policy_obs(self, char_obs: Tensor, state: SimState) -> Tensor:
         return torch.cat((char_obs, self.task.goal_features(state), self.clip_latents[self.clips]), dim=-1)
@@ -105,7 +123,7 @@ class SkillEnv:
         if m == 0:
             return
         clips = self.library.sample_clips(m, self.generator)
-        _, _, ref = self.library.reference_state_init(m, self.generator, clips)
+        _, times, ref = self.library.reference_state_init(m, self.generator, clips)
         rsi = torch.rand(m, generator=self.generator) < self.config.rsi_prob
         qpos = torch.where(rsi[:, None], ref.qpos, self._standing.expand(m, QPOS_SIZE))
         qvel = torch.where(rsi[:, None], ref.qvel, torch.zeros_like(ref.qvel))
@@ -113,6 +131,8 @@ class SkillEnv:
         self.sim.reset(ids, qpos, qvel, *(blocks or ()))
         self.clips[ids] = clips
         self.steps[ids] = 0
+        self.ref_start[ids] = times
+        self.tracked[ids] = rsi
 
     def reset(self) -> Tensor:
         self._reset_envs(torch.arange(self.num_envs))
@@ -134,6 +154,7 @@ class SkillEnv:
         terminated = fell | self.task.terminate(state) | unstable
         truncated = (self.steps >= self.max_steps) & ~terminated
         task_reward, success = self.task.reward(state), self.task.success(state)
+        track = self.tracking_reward(state, clips, self.steps) if self.compute_tracking else None
         pre_reset = self._policy_obs(next_obs, state)
         done = terminated | truncated
         obs, char_obs = pre_reset, next_obs
@@ -144,4 +165,4 @@ class SkillEnv:
             obs = self._policy_obs(char_obs, after)
         self._char_obs = char_obs
         return SkillStep(obs, pre_reset, prev_obs, next_obs, clips, latents, terminated, fell, truncated,
-                         task_reward, success, state, unstable)
+                         task_reward, success, state, unstable, track)

@@ -45,6 +45,10 @@ class PPOConfig:
     update_threads: int = 0  # torch threads for the update phase (0: one per core); rollouts use 1
     task_weight_init: float = 3.0  # lambda_0 of the adaptive tasks (location, strike)
     task_weight_gain: float = 0.5  # k_p
+    # DeepMimic-style tracking reward (SkillEnv.tracking_reward) with a weight that falls
+    # linearly from track_weight to 0 over track_anneal_samples; 0 = off (the paper's choice)
+    track_weight: float = 0.0
+    track_anneal_samples: int = 2_000_000
 
 
 @dataclass
@@ -75,6 +79,7 @@ class SkillTrainer:
         self.iteration = 0
         # facing uses a constant 1; location and strike adapt lambda towards their reward target
         self.task_weight = cfg.ppo.task_weight_init if env.task.reward_target is not None else 1.0
+        env.compute_tracking = cfg.ppo.track_weight > 0
         self.obs = env.reset()
         self.episode_len = torch.zeros(env.num_envs)
         self.finished_lengths: list[float] = []
@@ -84,7 +89,7 @@ class SkillTrainer:
         env, h = self.env, self.cfg.ppo.horizon
         buf: dict[str, list[Tensor]] = {k: [] for k in
                                         ("obs", "actions", "logp", "values", "next_values", "s", "s2", "z", "clips", "done",
-                                         "task_reward")}
+                                         "task_reward", "track_reward")}
         restarts = 0
         for _ in range(h):
             self.obs_norm.update(self.obs)
@@ -104,6 +109,8 @@ class SkillTrainer:
             buf["clips"].append(step.clips)
             buf["done"].append(step.terminated)  # truncations bootstrap from next_values
             buf["task_reward"].append(step.task_reward)
+            buf["track_reward"].append(step.track_reward if step.track_reward is not None
+                                       else torch.zeros_like(step.task_reward))
             if step.unstable is not None:
                 restarts += int(step.unstable.sum())
             self.episode_len += 1
@@ -116,13 +123,20 @@ class SkillTrainer:
         s, s2, z = flat(out["s"]), flat(out["s2"]), flat(out["z"])
         self.disc_norm.update(s)
         r_skill = skill_reward(self.disc(self.disc_norm(s), self.disc_norm(s2), z)).view(h, -1)
-        reward = r_skill + self.task_weight * out["task_reward"]
+        reward = r_skill + self.task_weight * out["task_reward"] + self.track_weight() * out["track_reward"]
         adv, ret = compute_gae(reward, out["values"], out["done"].float(), out["next_values"],
                                self.cfg.ppo.gamma, self.cfg.ppo.lam)
         self.samples += h * env.num_envs
         return {"obs": flat(out["obs"]), "actions": flat(out["actions"]), "logp": flat(out["logp"]),
                 "adv": flat(adv), "ret": flat(ret), "s": s, "s2": s2, "z": z, "clips": flat(out["clips"]),
-                "reward": r_skill, "task_reward": out["task_reward"], "physics_restarts": restarts}
+                "reward": r_skill, "task_reward": out["task_reward"], "track_reward": out["track_reward"],
+                "physics_restarts": restarts}
+
+    def track_weight(self) -> float:
+        p = self.cfg.ppo
+        if p.track_weight <= 0:
+            return 0.0
+        return p.track_weight * max(0.0, 1.0 - self.samples / max(p.track_anneal_samples, 1))
 
     def update(self, batch: dict[str, Tensor]) -> dict[str, float]:
         p = self.cfg.ppo
@@ -179,6 +193,7 @@ class SkillTrainer:
             "sim_state": torch.from_numpy(self.env.sim.save_physics_state()),
             "env_clips": self.env.clips.clone(), "env_steps": self.env.steps.clone(),
             "env_char_obs": self.env._char_obs.clone(), "obs": self.obs.clone(),
+            "env_ref_start": self.env.ref_start.clone(), "env_tracked": self.env.tracked.clone(),
             "episode_len": self.episode_len.clone(), "finished_lengths": torch.tensor(self.finished_lengths[-1000:]),
         }
 
@@ -228,6 +243,9 @@ class SkillTrainer:
         self.env.clips.copy_(tensors["env_clips"])
         self.env.steps.copy_(tensors["env_steps"])
         self.env._char_obs = tensors["env_char_obs"].clone()
+        if "env_ref_start" in tensors:  # runs saved before the tracking reward existed lack these
+            self.env.ref_start.copy_(tensors["env_ref_start"])
+            self.env.tracked.copy_(tensors["env_tracked"])
         self.obs = tensors["obs"].clone()
         self.episode_len = tensors["episode_len"].clone()
         self.finished_lengths = tensors["finished_lengths"].tolist()
@@ -295,6 +313,7 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
                "task_reward": round(batch["task_reward"].mean().item(), 4), "task_weight": round(trainer.task_weight, 4),
                "episode_steps": round(sum(lengths) / len(lengths), 2) if lengths else None,
                "physics_restarts": batch["physics_restarts"],
+               "track_reward": round(batch["track_reward"].mean().item(), 4), "track_weight": round(trainer.track_weight(), 4),
                **{k: round(v, 5) for k, v in stats.items()}}
         history.append(row)
         for key, value in row.items():

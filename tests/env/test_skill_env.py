@@ -62,3 +62,23 @@ def test_presets_choose_network_and_environment_rules():
     cpu, paper = preset_config("cpu", task="facing"), preset_config("paper")
     assert cpu.task == "facing" and cpu.network.hidden == (256, 256) and cpu.env.action_offset == "default_pose"
     assert paper.network.hidden == (1024, 1024, 512) and paper.env == paper_env_config()
+
+
+def test_tracking_reward_compares_the_pose_with_the_clip_at_the_episode_phase():
+    import math
+
+    library = MotionLibrary(load_dataset())
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        env = SkillEnv(sim, library, _latents(), SkillEnvConfig(rsi_prob=1.0), torch.Generator().manual_seed(5))
+        env.reset()
+        state = sim.get_state()
+        # right after a reference-state reset the character is the clip at its start time
+        r = env.tracking_reward(state, env.clips, env.steps)
+        assert torch.allclose(r, torch.ones(4), atol=1e-4)
+        state.dof_pos[1, 3] += 0.1
+        assert abs(env.tracking_reward(state, env.clips, env.steps)[1].item() - math.exp(-2.0 * 0.01)) < 1e-3
+        # one control step later the reference has moved on: comparing against it at phase 0 differs
+        later = env.tracking_reward(state, env.clips, env.steps + 15)
+        assert (later[[0, 2, 3]] < 0.999).all()
+        env.tracked[2] = False  # an episode that started standing has no reference
+        assert env.tracking_reward(state, env.clips, env.steps)[2] == 0

@@ -26,6 +26,19 @@ def test_a_few_skill_iterations_write_a_loadable_checkpoint(tmp_path):
     assert list((tmp_path / "run" / "tensorboard").glob("events.out.tfevents.*"))  # TensorBoard logs
 
 
+def test_tracking_reward_is_weighted_and_anneals(tmp_path):
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(num_envs=4, samples=4 * 8 * 3, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2, track_weight=0.6,
+                                                                   track_anneal_samples=64),
+                      network=NetworkConfig(discriminator_hidden=(32,)), env=SkillEnvConfig(rsi_prob=1.0))
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        env = SkillEnv(sim, MotionLibrary(load_dataset()), latents, cfg.env, torch.Generator().manual_seed(0))
+        history = train_skill(env, cfg, tmp_path / "run", progress=False)["history"]
+    assert history[0]["track_reward"] > 0.05  # episodes start on their clip (then a random policy drifts)
+    # the weight after 32, 64, 96 samples: 0.6 * (1 - samples / 64), floored at 0
+    assert [r["track_weight"] for r in history] == [0.3, 0.0, 0.0]
+
+
 def test_discriminator_reward_rises_on_the_reference_motion():
     """Training the discriminator separates real clip transitions from the policy's."""
     latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
@@ -48,7 +61,9 @@ def test_discriminator_reward_rises_on_the_reference_motion():
 
 def _trained(tmp_path, name, samples, resume=False):
     latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
-    cfg = TrainConfig(num_envs=4, samples=samples, ppo=PPOConfig(horizon=8, epochs=2, minibatches=2),
+    # the tracking reward is on, so its episode state must survive the resume too
+    cfg = TrainConfig(num_envs=4, samples=samples, ppo=PPOConfig(horizon=8, epochs=2, minibatches=2, track_weight=0.5,
+                                                                track_anneal_samples=1000),
                       network=NetworkConfig(discriminator_hidden=(32,)))
     torch.manual_seed(123)
     with make_simulator(SimConfig(num_envs=4)) as sim:
