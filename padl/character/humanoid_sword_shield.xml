@@ -11,6 +11,10 @@
   0.02 its stiff, torque-limited servo (kp 1000, limit 200 N m) drove the
   implicitfast integrator unstable under random actions (MuJoCo's bad-QACC
   restart about once per 120 control steps; none in 48k steps with 0.05).
+  The sword and shield do not collide with the character's own bodies (they
+  still hit the floor and the blocks): the built-in mocap was recorded without
+  props, and 19 % of its reference states put a prop more than 3 cm into the
+  body (the blade through the head or a thigh), which made MuJoCo explode.
   PD control: position actuators (kp = stiffness, kv = damping) whose target
   range is the joint range; forces are capped at humanoid3d's torque limits.
 -->
@@ -37,6 +41,9 @@
   <default>
     <joint type="hinge" armature="0.02" limited="true"/>
     <geom contype="1" conaffinity="1" condim="3" friction="1.0 0.005 0.0001" material="skin"/>
+    <!-- sword and shield: collide with the floor and the scene's blocks (conaffinity bit 2),
+         not with the character's own bodies -->
+    <default class="prop"><geom contype="2" conaffinity="0"/></default>
     <position forcelimited="true" inheritrange="1"/>
     <default class="abdomen"><position kp="1000" kv="100" forcerange="-200 200"/></default>
     <default class="neck"><position kp="100" kv="10" forcerange="-50 50"/></default>
@@ -50,7 +57,7 @@
 
   <worldbody>
     <light name="sun" pos="0 0 6" dir="0 0.2 -1" directional="true" diffuse="0.8 0.8 0.8" castshadow="true"/>
-    <geom name="floor" type="plane" size="0 0 0.05" material="grid" friction="1.0 0.005 0.0001"/>
+    <geom name="floor" type="plane" conaffinity="3" size="0 0 0.05" material="grid" friction="1.0 0.005 0.0001"/>
 
     <body name="pelvis" pos="0 0 0.89">
       <camera name="track" mode="trackcom" pos="2.4 -2.4 0.75" xyaxes="0.7071 0.7071 0 -0.06 0.06 1"/>
@@ -88,8 +95,8 @@
 
               <!-- ~0.8 m blade along the hand's local x axis, from a short grip -->
               <body name="sword" pos="0.04 0 0">
-                <geom name="sword_guard" type="box" size="0.01 0.05 0.012" pos="0.01 0 0" material="steel" mass="0.1"/>
-                <geom name="sword_blade" type="capsule" fromto="0.02 0 0 0.80 0 0" size="0.014" material="steel" mass="0.4"/>
+                <geom name="sword_guard" class="prop" type="box" size="0.01 0.05 0.012" pos="0.01 0 0" material="steel" mass="0.1"/>
+                <geom name="sword_blade" class="prop" type="capsule" fromto="0.02 0 0 0.80 0 0" size="0.014" material="steel" mass="0.4"/>
                 <site name="sword_tip" pos="0.814 0 0" size="0.01"/>
               </body>
             </body>
@@ -108,7 +115,7 @@
 
             <!-- round shield strapped to the outside of the forearm, face along +y -->
             <body name="shield" pos="0 0.07 -0.12">
-              <geom name="shield" type="cylinder" size="0.25 0.012" euler="1.5707963267948966 0 0" material="wood" mass="1.5"/>
+              <geom name="shield" class="prop" type="cylinder" size="0.25 0.012" euler="1.5707963267948966 0 0" material="wood" mass="1.5"/>
             </body>
 
             <body name="left_hand" pos="0 0 -0.258947">

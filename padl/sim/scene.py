@@ -95,6 +95,8 @@ def build_scene_model(scene: SceneConfig) -> mujoco.MjModel:
             rgba=[*BLOCK_COLOURS[block.colour], 1.0],
             mass=block.mass,
             friction=[0.8, 0.005, 0.0001],
+            contype=1,
+            conaffinity=3,  # bit 2: the sword and shield hit blocks too
         )
     if scene.weld_root:
         spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name1="pelvis", objtype=mujoco.mjtObj.mjOBJ_BODY)

@@ -218,3 +218,32 @@ def test_abdomen_servo_stays_stable_under_random_targets():
             sim.step(action_to_pd_targets(0.5 * torch.randn(16, amap.size, generator=gen), amap))
             restarts += int(sim.get_state().unstable.sum())
         assert restarts <= 1
+
+
+def test_sword_and_shield_hit_floor_and_blocks_but_not_their_own_body():
+    import mujoco
+
+    m = build_scene_model(SceneConfig(blocks=[BlockConfig("red", (0.5, 0.0))]))
+    d = mujoco.MjData(m)
+    # a pose (sunk into the floor) that drives the blade down through the right thigh and the floor
+    d.qpos[:] = m.qpos0
+    d.qpos[:38] = default_qpos(0.7)
+    names = [m.joint(j).name for j in range(m.njnt)]
+    d.qpos[m.jnt_qposadr[names.index("right_hand_y")]] = 1.4
+    d.qpos[m.jnt_qposadr[names.index("right_hand_z")]] = 0.5
+    mujoco.mj_fwdPosition(m, d)
+    fromto = np.zeros(6)
+    assert mujoco.mj_geomDistance(m, d, m.geom("sword_blade").id, m.geom("right_thigh").id, 1.0, fromto) < -0.03
+    bodies = lambda c: {m.body(m.geom_bodyid[c.geom1]).name, m.body(m.geom_bodyid[c.geom2]).name}  # noqa: E731
+    pairs = [bodies(c) for c in d.contact[: d.ncon]]
+    assert not any("sword" in p and p & {"right_thigh", "right_shin", "right_foot", "pelvis"} for p in pairs)
+    assert any(p == {"sword", "world"} for p in pairs)  # ... while its tip is in the floor
+    # the filter itself: props pass through the body, not through the floor or blocks
+    def collide(a, b):
+        ga, gb = m.geom(a), m.geom(b)
+        return bool((ga.contype & gb.conaffinity) | (gb.contype & ga.conaffinity))
+
+    for prop in ("sword_blade", "shield"):
+        assert collide(prop, "floor") and collide(prop, "block_red")
+        assert not collide(prop, "right_thigh") and not collide(prop, "torso")
+    assert collide("right_hand", "right_thigh") and collide("pelvis", "floor")
