@@ -280,6 +280,25 @@ def _cmd_eval_task(args: argparse.Namespace) -> None:
     _emit(result, args.json)
 
 
+def _cmd_command_parse(args: argparse.Namespace) -> None:
+    from padl.control.parser import CommandParser, check_command, make_backend
+
+    objects = [o.strip().lower() for o in args.objects.split(",") if o.strip()]
+    parser = CommandParser(objects, make_backend(args.backend))
+    for raw in sys.stdin:
+        line = raw.rstrip("\n").rstrip("\r")
+        try:
+            check_command(line)
+            result = parser.parse(line).to_json()
+        except PadlError as exc:
+            result = {"command": line, "error": str(exc)}
+        if args.json:
+            print(json.dumps(result), flush=True)
+        else:
+            print(result.get("error") and f"{line!r}: error: {result['error']}"
+                  or f"{line!r}: task={result['task']} object={result['object']} skill={result['skill']}", flush=True)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="padl", description="Language-directed physics-based character animation (PADL).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -390,6 +409,14 @@ def build_parser() -> argparse.ArgumentParser:
     et.add_argument("--embedding", help="embedding checkpoint (default: the shipped one)")
     et.add_argument("--json", action="store_true", help="print JSON only")
     et.set_defaults(func=_cmd_eval_task)
+
+    command = sub.add_parser("command", help="language commands")
+    command_sub = command.add_subparsers(dest="command_command", required=True, parser_class=_Parser)
+    cp = command_sub.add_parser("parse", help="task commands on stdin (one per line) -> task, object and skill")
+    cp.add_argument("--objects", required=True, help="the scene's objects by colour, e.g. red,green,blue")
+    cp.add_argument("--backend", default="minilm", help="minilm (default, offline) or hf-mc:/path/to/model")
+    cp.add_argument("--json", action="store_true", help="one JSON object per line")
+    cp.set_defaults(func=_cmd_command_parse)
     return parser
 
 

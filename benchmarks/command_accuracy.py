@@ -1,0 +1,55 @@
+"""Accuracy of the task-command parser on padl's evaluation file.
+
+    python benchmarks/command_accuracy.py [--backend minilm] [--file padl/control/data/command_eval.yaml] [--errors]
+
+Prints one JSON object: task, object and skill-split accuracy (skill: the
+skill part, or its absence, matches after lower-casing) and the count; with
+`--errors`, every miss on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import yaml
+
+from padl.control.parser import CommandParser, make_backend
+
+DEFAULT_FILE = Path(__file__).resolve().parents[1] / "padl" / "control" / "data" / "command_eval.yaml"
+
+
+def evaluate(path: Path, backend: str) -> tuple[dict, list[str]]:
+    data = yaml.safe_load(path.read_text())
+    parser = CommandParser(list(data["objects"]), make_backend(backend))
+    hits = {"task": 0, "object": 0, "skill": 0}
+    misses = []
+    for item in data["commands"]:
+        got = parser.parse(item["command"])
+        want_skill = (item.get("skill") or "").lower() or None
+        checks = {"task": got.task == item["task"], "object": got.object == item["object"]}
+        checks["skill"] = ((got.skill or "").lower() or None) == want_skill
+        for key, ok in checks.items():
+            hits[key] += ok
+            if not ok:
+                misses.append(f"{key}: {item['command']!r} -> {getattr(got, key)!r}, want {item.get(key)!r}")
+    n = len(data["commands"])
+    return {"backend": backend, "commands": n, **{f"{k}_accuracy": round(v / n, 4) for k, v in hits.items()}}, misses
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--backend", default="minilm")
+    ap.add_argument("--file", type=Path, default=DEFAULT_FILE)
+    ap.add_argument("--errors", action="store_true")
+    args = ap.parse_args()
+    result, misses = evaluate(args.file, args.backend)
+    if args.errors:
+        print("\n".join(misses), file=sys.stderr)
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

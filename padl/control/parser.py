@@ -1,0 +1,274 @@
+"""Command parser (PADL stage 3): task command -> which policy and which object.
+
+The paper's multiple-choice formulation: one question picks the task among the
+policies, one picks the target among the scene's objects, each candidate a
+story-like sentence (`task_candidates`, `object_candidates`). Backends answer
+both questions and share one interface (`ParserBackend`):
+
+- `hf-mc:/path`: a local Hugging Face `AutoModelForMultipleChoice` directory
+  (the paper used BERT fine-tuned on SWAG) scores the candidate sentences;
+- `minilm` (default, offline): the task from the command's similarity (MiniLM
+  sentence embeddings) to example phrasings of each task; the object from the
+  colour tables grounded perceptually (`padl.control.colours`), then a thing
+  named in the command (`padl.control.knowledge`), then the encoder.
+
+A sentence that also says how to move is split first (`split_command`):
+"sprint to the red block" -> task "go to the red block", skill "sprint".
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+
+from padl.control.colours import colour_table, find_colour, ground_colour
+from padl.errors import PadlError
+
+TASKS = ("facing", "location", "strike")
+TASK_DESCRIPTIONS = {
+    "facing": "orient himself to face a specified heading",
+    "location": "navigate to a specified destination",
+    "strike": "knock over a specified object",
+}
+MAX_COMMAND_CHARS = 500
+
+
+def task_candidates(command: str) -> tuple[str, list[str]]:
+    """The task question: context and one ending per task (in `TASKS` order)."""
+    return (f"Bob wants to {command}.",
+            [f"This should be easy for him since he possesses the ability to {TASK_DESCRIPTIONS[t]}." for t in TASKS])
+
+
+def object_candidates(command: str, objects: list[str]) -> tuple[str, list[str]]:
+    """The object question: context and one ending per object."""
+    return f"Bob wants to {command}.", [f"He starts by turning his attention to the {o} object nearby." for o in objects]
+
+
+@dataclass
+class ParsedCommand:
+    command: str
+    task: str
+    object: str
+    skill: str | None
+    task_scores: dict[str, float]
+    object_scores: dict[str, float]
+
+    def to_json(self) -> dict:
+        return {"command": self.command, "task": self.task, "object": self.object, "skill": self.skill,
+                "scores": {"task": {k: round(v, 4) for k, v in self.task_scores.items()},
+                           "object": {k: round(v, 4) for k, v in self.object_scores.items()}}}
+
+
+class ParserBackend:
+    """Answers the two questions with probabilities over the candidates."""
+
+    def task_scores(self, task_command: str) -> dict[str, float]:
+        raise NotImplementedError
+
+    def object_scores(self, task_command: str, objects: list[str]) -> dict[str, float]:
+        raise NotImplementedError
+
+
+# --- splitting a combined sentence -------------------------------------------------------
+# verbs that only say "go" (no manner of moving) or only say "knock over"
+_GENERIC_GO = {"go", "move", "head", "get", "come", "travel", "navigate", "proceed", "return", "make", "find"}
+_GENERIC_STRIKE = {"hit", "strike", "knock", "topple", "destroy", "smash", "attack", "push", "tip", "bring",
+                   "take", "flatten", "demolish", "wreck", "break", "overturn", "tumble", "level", "fell", "bowl"}
+_MANNER_STRIKE = {"kick", "punch", "slash", "bash", "slam", "stab", "chop", "hack", "headbutt", "shove", "ram",
+                  "charge", "tackle", "elbow", "swipe", "cut", "whack", "smack", "body slam", "shoulder charge",
+                  "shield bash", "shield charge"}
+_TASK_VERBS = {"face", "look", "watch", "turn", "stare", "gaze", "orient", "rotate", "point", "knock", "topple",
+               "hit", "strike", "destroy", "go", "approach", "reach", "head", "attack", "smash", "push", "tip"}
+_MANNER_CLAUSE = re.compile(r"^(?P<task>.+?)\s*,?\s+(?P<conn>while|by|using|with)\s+(?:(?:a|an|his|the)\s+)?"
+                            r"(?P<skill>.+)$", re.IGNORECASE)
+_DESTINATION = re.compile(r"^(?P<verb>[a-z][a-z\- ]*?)\s+(?P<prep>(?:over |up |down |on down |on over |right )?"
+                          r"(?:to|towards|toward|into|up to|next to|near)\b)\s*(?P<rest>.*)$", re.IGNORECASE)
+_OBJECT_WORDS = r"(block|box|cube|object|target|pillar|one|thing|column|crate|tower|brick)"
+
+
+def _mentions_object(text: str) -> bool:
+    return bool(re.search(rf"\b{_OBJECT_WORDS}\b", text, re.IGNORECASE)) or find_colour(text) is not None
+
+
+def split_command(command: str) -> tuple[str, str | None]:
+    """A command that also says how to move -> (task command, skill command or None)."""
+    text = " ".join(command.strip().split())
+    m = _MANNER_CLAUSE.match(text)
+    if m and _mentions_object(m["task"]) and not _mentions_object(m["skill"]):
+        task, inner = split_command(m["task"])  # "slash the block with your sword": both parts are the skill
+        skill = m["skill"].rstrip(" .!")
+        return task, f"{inner} {m['conn'].lower()} {skill}" if inner else skill
+    m = _DESTINATION.match(text)
+    if m and not _mentions_object(m["verb"]):  # "send the block crashing to the ground" is no destination
+        verb, rest = m["verb"].strip(), m["rest"]
+        words = verb.lower().split()
+        first_rest = rest.split()[0].lower() if rest.split() else ""
+        if first_rest in _TASK_VERBS:  # "spin to face the red block": the task follows
+            task = rest
+        else:
+            task = f"go {m['prep'].strip()} {rest}".strip()
+        generic = bool(words) and words[0] in _GENERIC_GO  # "go", "get close", "come over"
+        if words and words[0] in _TASK_VERBS and first_rest not in _TASK_VERBS:
+            return text, None  # "look at the red block", "head to the red block"
+        return (text, None) if generic else (task, verb)
+    lowered = text.lower()
+    for verb in sorted(_MANNER_STRIKE, key=len, reverse=True):
+        if lowered.startswith(verb + " "):
+            rest = text[len(verb) + 1:]
+            rest = re.sub(r"\s+(over|down)$", "", rest)
+            return f"knock over {rest}", verb
+    return text, None
+
+
+# --- the default backend -------------------------------------------------------------------
+TASK_EXAMPLES: dict[str, tuple[str, ...]] = {
+    "facing": ("face it", "turn to face it", "look at it", "turn towards it", "turn around to face it",
+               "orient yourself towards it", "watch it", "keep your eyes on it", "rotate to point at it",
+               "stare at it", "glance at it", "pay attention to it", "turn your head toward it",
+               "point your body at it", "direct your gaze at it", "observe it"),
+    "location": ("go to it", "walk over to it", "move to it", "approach it", "get close to it", "head over to it",
+                 "travel to it", "reach it", "run over to it", "stand next to it", "go near it", "come to it",
+                 "make your way to it", "navigate to it", "wander over to it", "stroll up to it",
+                 "arrive at it", "get to it"),
+    "strike": ("knock it over", "topple it", "destroy it", "hit it", "smash it", "strike it", "push it over",
+               "attack it", "tip it over", "bash it", "knock it down", "break it", "kick it over", "wreck it",
+               "make it fall", "bring it down", "slash it", "punch it"),
+}
+# "the navy blue block", "that one": the object's noun phrase, which says nothing about the task
+_OBJECT_PHRASE = re.compile(rf"\b(the|a|an|that|this)\s+(?:(?!(?:on|at|to|of|in|with|near|by)\b)[a-z\-]+\s+){{0,4}}?"
+                            rf"{_OBJECT_WORDS}\b", re.IGNORECASE)
+
+
+class MiniLMBackend(ParserBackend):
+    def __init__(self, encoder=None, temperature: float = 0.05):
+        from padl.embedding.text_encoders import make_text_encoder
+
+        self.encoder = encoder or make_text_encoder("minilm")
+        self.temperature = temperature
+        self._examples = [(t, e) for t in TASKS for e in TASK_EXAMPLES[t]]
+        self._example_emb = self._embed([e for _, e in self._examples])
+        from padl.control.knowledge import THING_COLOURS
+
+        self._things = list(THING_COLOURS)
+        self._thing_colour = THING_COLOURS
+        self._thing_emb = self._embed(self._things)
+
+    def _embed(self, texts: list[str]) -> torch.Tensor:
+        return torch.nn.functional.normalize(self.encoder.encode(texts), dim=-1)
+
+    def _softmax(self, keys: list[str], values: torch.Tensor) -> dict[str, float]:
+        p = torch.softmax(values / self.temperature, dim=0)
+        return {k: float(v) for k, v in zip(keys, p)}
+
+    def task_scores(self, task_command: str) -> dict[str, float]:
+        # the verb phrase matters, not which object: "the red block" -> "it"
+        query = _OBJECT_PHRASE.sub("it", task_command.strip().rstrip(".!"), count=1)
+        sims = (self._embed([query]) @ self._example_emb.T)[0]
+        best = torch.stack([sims[[i for i, (t, _) in enumerate(self._examples) if t == task]].max() for task in TASKS])
+        return self._softmax(list(TASKS), best)
+
+    def object_scores(self, task_command: str, objects: list[str]) -> dict[str, float]:
+        table = colour_table()
+        colours = {o: table[o] for o in objects}
+        words = re.findall(r"[a-z]+", task_command.lower())
+        named = [o for o in objects if o in words]
+        if len(named) == 1:
+            return {o: float(o == named[0]) for o in objects}
+        mention = find_colour(task_command)
+        if mention is None:
+            thing = self._thing_mention(task_command)
+            if thing is not None:
+                mention = find_colour(thing)
+        if mention is not None:
+            scores = ground_colour(mention.rgb, colours)
+            total = sum(scores.values())
+            return {o: s / total for o, s in scores.items()}
+        # nothing colour-like: let the encoder compare the paper's candidate sentences
+        context, endings = object_candidates(task_command, objects)
+        sims = (self._embed([context]) @ self._embed(endings).T)[0]
+        return self._softmax(objects, sims)
+
+    def _thing_mention(self, text: str, threshold: float = 0.6) -> str | None:
+        """The colour name of the best-matching lexicon thing among the command's word n-grams."""
+        words = re.findall(r"[a-z]+", text.lower())
+        grams = [" ".join(words[i:i + n]) for n in (1, 2, 3) for i in range(len(words) - n + 1)]
+        if not grams:
+            return None
+        sims, things = (self._embed(grams) @ self._thing_emb.T).max(dim=1)
+        # a longer match wins a near tie ("fire engine" -> fire truck over "fire" -> flame)
+        bonus = torch.tensor([0.06 * (len(g.split()) - 1) for g in grams])
+        best = int((sims + bonus).argmax())
+        if float(sims[best]) < threshold:
+            return None
+        return self._thing_colour[self._things[int(things[best])]]
+
+
+# --- the Hugging Face multiple-choice backend ------------------------------------------------
+class HFMultipleChoiceBackend(ParserBackend):
+    def __init__(self, path: Path):
+        from transformers import AutoModelForMultipleChoice, AutoTokenizer
+
+        if not path.is_dir():
+            raise PadlError(f"{path}: no such model directory")
+        try:
+            self.tokenizer = AutoTokenizer.from_pretrained(str(path), local_files_only=True)
+            self.model = AutoModelForMultipleChoice.from_pretrained(str(path), local_files_only=True).eval()
+        except (OSError, ValueError) as exc:
+            raise PadlError(f"{path}: not a multiple-choice model ({exc})") from None
+
+    def _answer(self, context: str, endings: list[str]) -> torch.Tensor:
+        enc = self.tokenizer([context] * len(endings), endings, return_tensors="pt", padding=True, truncation=True)
+        with torch.inference_mode():
+            logits = self.model(**{k: v.unsqueeze(0) for k, v in enc.items()}).logits[0]
+        return torch.softmax(logits.float(), dim=0)
+
+    def task_scores(self, task_command: str) -> dict[str, float]:
+        p = self._answer(*task_candidates(task_command))
+        return {t: float(v) for t, v in zip(TASKS, p)}
+
+    def object_scores(self, task_command: str, objects: list[str]) -> dict[str, float]:
+        p = self._answer(*object_candidates(task_command, objects))
+        return {o: float(v) for o, v in zip(objects, p)}
+
+
+def make_backend(name: str = "minilm") -> ParserBackend:
+    if name == "minilm":
+        return MiniLMBackend()
+    if name.startswith("hf-mc:"):
+        return HFMultipleChoiceBackend(Path(name.removeprefix("hf-mc:")).expanduser())
+    raise PadlError(f"unknown parser backend {name!r} (known: minilm, hf-mc:/path/to/model)")
+
+
+class CommandParser:
+    """Task command (possibly with a skill in it) -> ParsedCommand, cached per command."""
+
+    def __init__(self, objects: list[str], backend: ParserBackend | None = None):
+        if not objects:
+            raise PadlError("at least one object is needed")
+        table = colour_table()
+        unknown = [o for o in objects if o not in table]
+        if unknown:
+            raise PadlError(f"unknown colour {unknown[0]!r} for an object")
+        self.objects = list(objects)
+        self.backend = backend or MiniLMBackend()
+        self._cache: dict[str, ParsedCommand] = {}
+
+    def parse(self, command: str) -> ParsedCommand:
+        check_command(command)
+        if command not in self._cache:
+            task_command, skill = split_command(command)
+            tasks = self.backend.task_scores(task_command)
+            objs = self.backend.object_scores(task_command, self.objects)
+            self._cache[command] = ParsedCommand(command, max(tasks, key=tasks.get), max(objs, key=objs.get), skill,
+                                                 tasks, objs)
+        return self._cache[command]
+
+
+def check_command(command: str) -> None:
+    if not command.strip():
+        raise PadlError("empty command")
+    if len(command) > MAX_COMMAND_CHARS:
+        raise PadlError(f"command longer than {MAX_COMMAND_CHARS} characters")
