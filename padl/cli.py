@@ -299,6 +299,21 @@ def _cmd_command_parse(args: argparse.Namespace) -> None:
                   or f"{line!r}: task={result['task']} object={result['object']} skill={result['skill']}", flush=True)
 
 
+def _cmd_play(args: argparse.Namespace) -> None:
+    import torch
+
+    from padl.control.play import load_script, play
+
+    torch.set_num_threads(1)
+    if args.script is None and args.task_command is None:
+        raise PadlError("give --task-command (and --skill-command) or --script FILE")
+    script = load_script(Path(args.script)) if args.script else None
+    result = play(Path(args.out), args.seconds, args.seed, args.task_command, args.skill_command, script,
+                  Path(args.policies) if args.policies else None, args.backend,
+                  Path(args.embedding) if args.embedding else None)
+    _emit(result, args.json)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="padl", description="Language-directed physics-based character animation (PADL).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -417,6 +432,19 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--backend", default="minilm", help="minilm (default, offline) or hf-mc:/path/to/model")
     cp.add_argument("--json", action="store_true", help="one JSON object per line")
     cp.set_defaults(func=_cmd_command_parse)
+
+    pl = sub.add_parser("play", help="direct the character with a task and a skill command, on video")
+    pl.add_argument("--task-command", help='e.g. "knock over the blue block"')
+    pl.add_argument("--skill-command", help='e.g. "shield charge forward"')
+    pl.add_argument("--script", help="YAML list of timed commands: {at, task, skill, blend}")
+    pl.add_argument("--seconds", type=_positive_float, default=10.0)
+    pl.add_argument("--seed", type=int, default=0)
+    pl.add_argument("--out", required=True, help="video file (.mp4 or .gif)")
+    pl.add_argument("--policies", help="folder with facing/, location/, strike/ policy runs (default: the shipped ones)")
+    pl.add_argument("--backend", default="minilm", help="command parser backend")
+    pl.add_argument("--embedding", help="skill embedding checkpoint (default: the shipped one)")
+    pl.add_argument("--json", action="store_true", help="print JSON only")
+    pl.set_defaults(func=_cmd_play)
     return parser
 
 

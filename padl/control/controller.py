@@ -1,0 +1,152 @@
+"""The language-directed multi-task controller (PADL's Algorithm 1).
+
+Every control step: the task command's task and object come from the parser
+(cached per command), the skill latent z from the skill command through the
+text side of the skill embedding (cached per command; optionally the slerp of
+two commands' latents), and the chosen task's policy acts on the character
+observation, that task's goal computed from the chosen object's state, and z.
+Either command may change at any step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from torch import Tensor
+
+from padl.character.rotations import slerp
+from padl.config import config_from_dict
+from padl.control.parser import CommandParser
+from padl.embedding.checkpoint import read_checkpoint
+from padl.env.actions import action_to_pd_targets, make_action_mapping
+from padl.env.observations import observation_indices, observe_state
+from padl.env.tasks.tasks import FacingTask, make_task
+from padl.errors import PadlError
+from padl.rl.networks import GaussianPolicy
+from padl.rl.normalizer import RunningNormalizer
+from padl.sim.base import Simulator, SimState
+
+CONTROL_TASKS = ("facing", "location", "strike")
+
+
+@dataclass
+class TaskPolicy:
+    """A trained task policy (a `padl train` run): its network, normaliser and action mapping."""
+
+    task: str
+    policy: GaussianPolicy
+    obs_norm: RunningNormalizer
+    action_offset: str
+
+    @classmethod
+    def from_run(cls, run_dir: Path) -> "TaskPolicy":
+        from padl.rl.trainer import TrainConfig
+
+        config, tensors, _ = read_checkpoint(run_dir)
+        if "train" not in config or "policy" not in tensors:
+            raise PadlError(f"{run_dir}: not a policy run")
+        cfg = config_from_dict(TrainConfig, config["train"])
+        obs_dim = tensors["obs_norm"]["mean"].numel()
+        action_dim = tensors["policy"]["log_std"].numel()
+        policy = GaussianPolicy(obs_dim, action_dim, cfg.network)
+        policy.load_state_dict(tensors["policy"])
+        norm = RunningNormalizer(obs_dim)
+        norm.load_state_dict(tensors["obs_norm"])
+        return cls(cfg.task, policy.eval(), norm, cfg.env.action_offset)
+
+    @torch.no_grad()
+    def act(self, obs: Tensor) -> Tensor:
+        """(N, obs) -> the policy's mean action (N, 31)."""
+        return self.policy.distribution(self.obs_norm(obs)).mean
+
+
+def object_view(state: SimState, k: int) -> SimState:
+    """The state with object k as the only (first) object: the view a one-block task policy sees."""
+    return dataclasses.replace(
+        state, object_pos=state.object_pos[:, k : k + 1], object_quat=state.object_quat[:, k : k + 1],
+        object_lin_vel=state.object_lin_vel[:, k : k + 1], object_ang_vel=state.object_ang_vel[:, k : k + 1])
+
+
+def task_goal(task: str, state: SimState, k: int) -> Tensor:
+    """Goal features of `task` towards object k (N, goal_dim); facing: the direction to the object."""
+    view = object_view(state, k)
+    goal = make_task(task, state.root_pos.shape[0])
+    if isinstance(goal, FacingTask):
+        goal.target = torch.nn.functional.normalize(view.object_pos[:, 0, :2] - state.root_pos[:, :2], dim=-1)
+    return goal.goal_features(view)
+
+
+@dataclass
+class ControlStep:
+    task: str
+    object: str
+    skill: str
+    actions: Tensor  # (N, 31)
+    pd_targets: Tensor  # (N, 31)
+    state: SimState  # after the step
+
+
+class Controller:
+    """Drives every environment of `sim` (a scene with the parser's objects) from two commands."""
+
+    def __init__(self, sim: Simulator, policies: dict[str, TaskPolicy], parser: CommandParser, skill_space):
+        missing = [o for o in parser.objects if o not in sim.object_names]
+        if missing:
+            raise PadlError(f"the scene has no {missing[0]} object")
+        self.sim, self.policies, self.parser, self.space = sim, policies, parser, skill_space
+        layout = sim.layout
+        self.obs_indices = observation_indices(layout)
+        self._mappings = {t: make_action_mapping(layout, p.action_offset) for t, p in policies.items()}
+        self._latents: dict[str, Tensor] = {}
+        self.task_command: str | None = None
+        self.skill_command: str | None = None
+        self.blend: tuple[str, float] | None = None
+
+    def set_commands(self, task_command: str | None = None, skill_command: str | None = None,
+                     blend: tuple[str, float] | None = None) -> None:
+        """Change the task command, the skill command, or the skill blend (a second skill command
+        and its weight in [0, 1]); each takes effect at the next step. None keeps the current one."""
+        if task_command is not None:
+            parsed = self.parser.parse(task_command)
+            if parsed.task not in self.policies:
+                raise PadlError(f"no {parsed.task} policy is loaded for {task_command!r}")
+            self.task_command = task_command
+        if skill_command is not None:
+            self.skill_command = skill_command
+        if blend is not None:
+            if not 0.0 <= blend[1] <= 1.0:
+                raise PadlError("the blend weight must be in [0, 1]")
+            self.blend = blend
+
+    def skill_latent(self, command: str) -> Tensor:
+        if command not in self._latents:
+            self._latents[command] = self.space.encode_text([command])[0].float()
+        return self._latents[command]
+
+    def current(self) -> tuple[str, str, str, Tensor]:
+        """Task, object, skill text and z for the current commands."""
+        if self.task_command is None:
+            raise PadlError("no task command yet")
+        parsed = self.parser.parse(self.task_command)
+        skill = self.skill_command or parsed.skill or "stand still"
+        z = self.skill_latent(skill)
+        if self.blend is not None:
+            other, weight = self.blend
+            z = slerp(z, self.skill_latent(other), weight)
+            skill = f"{skill} ~ {other} ({weight:g})"
+        return parsed.task, parsed.object, skill, z
+
+    @torch.no_grad()
+    def step(self) -> ControlStep:
+        task, obj, skill, z = self.current()
+        state = self.sim.get_state()
+        k = self.sim.object_names.index(obj)
+        n = state.root_pos.shape[0]
+        obs = torch.cat((observe_state(state, self.obs_indices), task_goal(task, state, k), z.expand(n, -1)), dim=-1)
+        actions = self.policies[task].act(obs)
+        targets = action_to_pd_targets(actions, self._mappings[task])
+        self.sim.step(targets)
+        return ControlStep(task, obj, skill, actions, targets, self.sim.get_state())

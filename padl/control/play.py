@@ -1,0 +1,138 @@
+"""`padl play`: one character among the five coloured blocks, directed by commands, on video.
+
+A script (`--script FILE`, YAML) is a timed list of commands:
+
+    - {at: 0.0, task: "go to the red block", skill: "walk"}
+    - {at: 4.0, task: "knock over the red block"}          # skill unchanged
+    - {at: 6.0, skill: "run", blend: ["walk", 0.5]}          # z = slerp(run, walk, 0.5)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+import yaml
+from tqdm import tqdm
+
+from padl.character.layout import QPOS_SIZE, default_qpos
+from padl.control.controller import CONTROL_TASKS, Controller, TaskPolicy
+from padl.control.parser import CommandParser, make_backend
+from padl.env.tasks.rewards import STRIKE_TIPPED, compute_block_up
+from padl.errors import PadlError
+from padl.sim import SceneConfig, SimConfig, make_simulator
+from padl.sim.scene import ring_layout
+from padl.viz.render import RenderConfig, check_video_path, render_qpos, write_video
+
+OBJECTS = ("red", "green", "blue", "orange", "purple")
+FACING_SUCCESS_DEG = 15.0
+LOCATION_SUCCESS_M = 1.0
+
+
+def default_policies_dir() -> Path:
+    from importlib import resources
+
+    return Path(str(resources.files("padl.data") / "checkpoints" / "policies"))
+
+
+def load_policies(root: Path) -> dict[str, TaskPolicy]:
+    """The task policies in `root`/facing, `root`/location, `root`/strike (those present)."""
+    found = {t: TaskPolicy.from_run(root / t) for t in CONTROL_TASKS if (root / t / "model.pt").exists()}
+    if not found:
+        raise PadlError(f"no task policies in {root} (expected facing/, location/, strike/ runs of padl train)")
+    for task, policy in found.items():
+        if policy.task != task:
+            raise PadlError(f"{root / task} holds a {policy.task} policy")
+    return found
+
+
+@dataclass
+class ScriptEntry:
+    at: float
+    task: str | None = None
+    skill: str | None = None
+    blend: tuple[str, float] | None = None
+
+
+def load_script(path: Path) -> list[ScriptEntry]:
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise PadlError(f"{path}: not valid YAML ({exc})") from None
+    if not isinstance(raw, list) or not raw:
+        raise PadlError(f"{path}: a script is a non-empty list of {{at, task, skill}} entries")
+    entries = []
+    for i, item in enumerate(raw):
+        if not isinstance(item, dict) or not set(item) <= {"at", "task", "skill", "blend"} or "at" not in item:
+            raise PadlError(f"{path}: entry {i} needs 'at' and only task, skill, blend")
+        blend = item.get("blend")
+        if blend is not None and not (isinstance(blend, list) and len(blend) == 2):
+            raise PadlError(f"{path}: entry {i}: blend is [skill command, weight]")
+        entries.append(ScriptEntry(float(item["at"]), item.get("task"), item.get("skill"),
+                                   (str(blend[0]), float(blend[1])) if blend else None))
+    if entries[0].task is None:
+        raise PadlError(f"{path}: the first entry needs a task command")
+    return sorted(entries, key=lambda e: e.at)
+
+
+def task_success(task: str, root_pos: torch.Tensor, root_quat: torch.Tensor, obj_pos: torch.Tensor,
+                 obj_quat: torch.Tensor) -> bool:
+    """The issue's success tests on one state: facing within 15 degrees of the object's
+    direction, location within 1 m (horizontal), strike = the block tipped."""
+    if task == "strike":
+        return bool(compute_block_up(obj_quat[None])[0] < STRIKE_TIPPED)
+    to_obj = obj_pos[:2] - root_pos[:2]
+    if task == "location":
+        return bool(to_obj.norm() < LOCATION_SUCCESS_M)
+    w, x, y, z = root_quat.tolist()
+    heading = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    diff = math.atan2(float(to_obj[1]), float(to_obj[0])) - heading
+    return abs(math.degrees(math.atan2(math.sin(diff), math.cos(diff)))) < FACING_SUCCESS_DEG
+
+
+def play(out: Path, seconds: float, seed: int = 0, task_command: str | None = None, skill_command: str | None = None,
+         script: list[ScriptEntry] | None = None, policies_dir: Path | None = None, backend: str = "minilm",
+         embedding: Path | None = None, render: RenderConfig | None = None, progress: bool = True) -> dict:
+    """Simulate and render; returns {"task", "object", "skill", "success", "seconds"} for the
+    last task command (success: since that command took effect)."""
+    from padl.embedding.space import SkillSpace
+
+    if not (0 < seconds <= 600):
+        raise PadlError("--seconds must be in (0, 600]")
+    check_video_path(out)
+    script = script or [ScriptEntry(0.0, task_command, skill_command)]
+    if script[0].task is None:
+        raise PadlError("a task command is needed")
+    policies = load_policies(policies_dir or default_policies_dir())
+    parser = CommandParser(list(OBJECTS), make_backend(backend))
+    space = SkillSpace.load(embedding)
+    torch.manual_seed(seed)
+    angle = float(torch.empty(1).uniform_(-math.pi, math.pi, generator=torch.Generator().manual_seed(seed)))
+    scene = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0, start_angle=angle))
+    sim = make_simulator(SimConfig(num_envs=1, threads=1), scene)
+    frames = []
+    with sim:
+        sim.reset(torch.tensor([0]), torch.as_tensor(default_qpos())[None], torch.zeros(1, QPOS_SIZE - 1))
+        controller = Controller(sim, policies, parser, space)
+        steps = max(1, round(seconds / sim.control_dt))
+        pending, succeeded, current_task = list(script), False, None
+        frames.append(sim.full_qpos(0))
+        for i in tqdm(range(steps), desc="play", unit="step", leave=False, disable=not progress):
+            t = i * sim.control_dt
+            while pending and pending[0].at <= t + 1e-9:
+                entry = pending.pop(0)
+                controller.set_commands(entry.task, entry.skill, entry.blend)
+                if entry.task is not None:
+                    succeeded = False  # success counts from the latest task command on
+            step = controller.step()
+            current_task = (step.task, step.object, step.skill)
+            st, k = step.state, sim.object_names.index(step.object)
+            ok = task_success(step.task, st.root_pos[0], st.root_quat[0], st.object_pos[0, k], st.object_quat[0, k])
+            succeeded = ok if step.task == "facing" else (succeeded or ok)  # facing: at the end
+            frames.append(sim.full_qpos(0))
+        count = write_video(render_qpos(sim.model, frames, render or RenderConfig()), out, 1.0 / sim.control_dt)
+    task, obj, skill = current_task
+    return {"task": task, "object": obj, "skill": skill, "success": bool(succeeded),
+            "seconds": round(count * sim.control_dt, 4)}

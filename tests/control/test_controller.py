@@ -1,0 +1,110 @@
+import json
+
+import pytest
+import torch
+
+from padl.control.controller import Controller, TaskPolicy, task_goal
+from padl.control.parser import CommandParser
+from padl.embedding.checkpoint import read_checkpoint
+from padl.embedding.space import SkillSpace, default_checkpoint_dir
+from padl.motion.dataset import load_dataset
+from padl.motion.library import MotionLibrary
+from padl.rl.networks import NetworkConfig
+from padl.rl.trainer import PPOConfig, SkillTrainer, TrainConfig, make_env
+from padl.sim import SceneConfig, SimConfig, make_simulator
+from padl.sim.scene import ring_layout
+
+OBJECTS = ["red", "green", "blue", "orange", "purple"]
+
+
+@pytest.fixture(scope="module")
+def policies_dir(tmp_path_factory):
+    """Untrained tiny policies, saved as padl train runs."""
+    root = tmp_path_factory.mktemp("policies")
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    library = MotionLibrary(load_dataset())
+    for task in ("facing", "location", "strike"):
+        cfg = TrainConfig(task=task, num_envs=2, ppo=PPOConfig(horizon=4),
+                          network=NetworkConfig(discriminator_hidden=(16,)), seed=len(task))
+        sim, env = make_env(cfg, library, latents)
+        with sim:
+            SkillTrainer(env, cfg).save(root / task, {})
+    return root
+
+
+@pytest.fixture(scope="module")
+def controller_parts(policies_dir):
+    policies = {t: TaskPolicy.from_run(policies_dir / t) for t in ("facing", "location", "strike")}
+    return policies, CommandParser(OBJECTS), SkillSpace.load()
+
+
+def test_task_goal_points_at_the_chosen_object():
+    scene = SceneConfig(blocks=ring_layout(OBJECTS, radius=3.0))
+    with make_simulator(SimConfig(num_envs=1), scene) as sim:
+        state = sim.get_state()
+        for k in range(5):
+            rel = state.object_pos[0, k, :2] - state.root_pos[0, :2]
+            facing = task_goal("facing", state, k)[0]
+            assert torch.allclose(facing, rel / rel.norm(), atol=1e-5)  # standing yaw 0: heading = world
+            assert torch.allclose(task_goal("location", state, k)[0], rel, atol=1e-5)
+            assert task_goal("strike", state, k).shape == (1, 15)
+
+
+def test_controller_switches_policy_and_latent_mid_episode(controller_parts):
+    policies, parser, space = controller_parts
+    scene = SceneConfig(blocks=ring_layout(OBJECTS, radius=3.0))
+    with make_simulator(SimConfig(num_envs=1, threads=1), scene) as sim:
+        ctl = Controller(sim, policies, parser, space)
+        ctl.set_commands("walk to the red block")
+        first = ctl.step()
+        assert (first.task, first.object, first.skill) == ("location", "red", "walk")
+        z_walk = ctl.current()[3]
+        assert torch.allclose(z_walk, space.encode_text(["walk"])[0])
+        ctl.set_commands("knock over the navy block", "shield charge forward")
+        second = ctl.step()
+        assert (second.task, second.object, second.skill) == ("strike", "blue", "shield charge forward")
+        _, _, _, z = ctl.current()
+        assert not torch.allclose(z, z_walk)
+        ctl.set_commands(blend=("walk", 0.5))
+        z_mid = ctl.current()[3]
+        assert abs(z_mid.norm().item() - 1) < 1e-5
+        assert torch.allclose((z_mid @ z).clamp(max=1), (z_mid @ z_walk).clamp(max=1), atol=1e-4)  # halfway
+        ctl.set_commands("look at the sky blue block")
+        assert ctl.step().task == "facing"
+
+
+def test_controller_uses_the_chosen_policy(controller_parts):
+    policies, parser, space = controller_parts
+    scene = SceneConfig(blocks=ring_layout(OBJECTS, radius=3.0))
+    with make_simulator(SimConfig(num_envs=1, threads=1), scene) as sim:
+        ctl = Controller(sim, policies, parser, space)
+        state = sim.get_state()
+        ctl.set_commands("topple the green block", "walk")
+        step = ctl.step()
+        from padl.env.observations import observation_indices, observe_state
+
+        obs = torch.cat((observe_state(state, observation_indices(sim.layout)), task_goal("strike", state, 1),
+                         space.encode_text(["walk"])[0][None]), dim=-1)
+        assert torch.allclose(step.actions, policies["strike"].act(obs), atol=1e-5)
+
+
+def test_padl_play_writes_a_video_and_a_summary(policies_dir, tmp_path, capsys):
+    from padl.cli import main
+
+    out = tmp_path / "play.mp4"
+    assert main(["play", "--task-command", "go to the green block", "--skill-command", "jog", "--seconds", "0.5",
+                 "--out", str(out), "--policies", str(policies_dir), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert set(summary) == {"task", "object", "skill", "success", "seconds"}
+    assert (summary["task"], summary["object"], summary["skill"]) == ("location", "green", "jog")
+    assert isinstance(summary["success"], bool) and out.stat().st_size > 1000
+    script = tmp_path / "script.yaml"
+    script.write_text('- {at: 0.0, task: "face the red block", skill: "walk"}\n'
+                      '- {at: 0.2, task: "knock over the purple block", blend: ["run", 0.5]}\n')
+    assert main(["play", "--script", str(script), "--seconds", "0.4", "--out", str(tmp_path / "s.gif"),
+                 "--policies", str(policies_dir), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["task"] == "strike" and summary["object"] == "purple" and "run" in summary["skill"]
+    assert main(["play", "--task-command", "go to the red block", "--out", str(tmp_path / "x.mp4"),
+                 "--policies", str(tmp_path / "none")]) == 2
+    assert not (tmp_path / "x.mp4").exists()
