@@ -140,13 +140,18 @@ class Controller:
         return parsed.task, parsed.object, skill, z
 
     @torch.no_grad()
-    def step(self) -> ControlStep:
+    def first_action(self) -> tuple[str, str, str, Tensor]:
+        """Task, object, skill and the chosen policy's action (N, 31) for the current state."""
         task, obj, skill, z = self.current()
         state = self.sim.get_state()
         k = self.sim.object_names.index(obj)
         n = state.root_pos.shape[0]
         obs = torch.cat((observe_state(state, self.obs_indices), task_goal(task, state, k), z.expand(n, -1)), dim=-1)
-        actions = self.policies[task].act(obs)
+        return task, obj, skill, self.policies[task].act(obs)
+
+    @torch.no_grad()
+    def step(self) -> ControlStep:
+        task, obj, skill, actions = self.first_action()
         targets = action_to_pd_targets(actions, self._mappings[task])
         self.sim.step(targets)
         return ControlStep(task, obj, skill, actions, targets, self.sim.get_state())

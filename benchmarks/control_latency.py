@@ -1,0 +1,91 @@
+"""Command latency and real-time factor of the language-directed controller (issue 6).
+
+    python benchmarks/control_latency.py [--commands 20] [--seconds 10]
+
+Policies: cpu-preset task policies, untrained (the same networks and cost as
+trained ones), saved as `padl train` runs in a temporary folder; or `--policies DIR`.
+- latency: a new task command and a new skill command (never seen before, so
+  nothing is cached) -> parse, encode the skill, goal, first action of the new
+  policy; median and max over `--commands` pairs, in ms;
+- real time: one character simulated and driven for `--seconds` of simulated
+  time; simulated seconds per wall-clock second (>= 1 is real time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+from padl.character.layout import QPOS_SIZE, default_qpos
+from padl.control.controller import Controller
+from padl.control.parser import CommandParser
+from padl.control.play import OBJECTS, load_policies
+from padl.embedding.checkpoint import read_checkpoint
+from padl.embedding.space import SkillSpace, default_checkpoint_dir
+from padl.motion.dataset import load_dataset
+from padl.motion.library import MotionLibrary
+from padl.rl.trainer import SkillTrainer, make_env, preset_config
+from padl.sim import SceneConfig, SimConfig, make_simulator
+from padl.sim.scene import ring_layout
+
+TASKS = ["go to the {} block", "knock over the {} block", "face the {} block", "walk up to the {} pillar",
+         "topple the {} tower", "look at the {} box"]
+COLOURS = ["navy", "maroon", "sky blue", "tangerine", "lavender", "forest green", "crimson", "cobalt", "plum", "lime"]
+SKILLS = ["run forward", "walk slowly", "shield charge", "swing the sword", "sprint", "crouch walk", "jog",
+          "sneak forward", "spin around", "kick high"]
+
+
+def untrained_policies(root: Path) -> Path:
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    library = MotionLibrary(load_dataset())
+    for task in ("facing", "location", "strike"):
+        cfg = preset_config("cpu", task=task, num_envs=1)
+        sim, env = make_env(cfg, library, latents)
+        with sim:
+            SkillTrainer(env, cfg).save(root / task, {})
+    return root
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--commands", type=int, default=20)
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--policies", type=Path)
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    with tempfile.TemporaryDirectory() as tmp:
+        policies = load_policies(args.policies or untrained_policies(Path(tmp)))
+    parser, space = CommandParser(list(OBJECTS)), SkillSpace.load()
+    scene = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0))
+    with make_simulator(SimConfig(num_envs=1, threads=1), scene) as sim:
+        sim.reset(torch.tensor([0]), torch.as_tensor(default_qpos())[None], torch.zeros(1, QPOS_SIZE - 1))
+        ctl = Controller(sim, policies, parser, space)
+        ctl.set_commands("go to the red block", "walk")
+        ctl.step()  # warm-up
+        latencies = []
+        for i in range(args.commands):
+            task = TASKS[i % len(TASKS)].format(COLOURS[i % len(COLOURS)]) + f" number {i}"
+            skill = f"{SKILLS[i % len(SKILLS)]} {i}"
+            t0 = time.perf_counter()
+            ctl.set_commands(task, skill)
+            ctl.first_action()
+            latencies.append(1e3 * (time.perf_counter() - t0))
+            ctl.step()
+        steps = round(args.seconds / sim.control_dt)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            ctl.step()
+        wall = time.perf_counter() - t0
+    print(json.dumps({"commands": args.commands, "latency_ms_median": round(statistics.median(latencies), 1),
+                      "latency_ms_max": round(max(latencies), 1), "sim_seconds": round(steps * sim.control_dt, 2),
+                      "wall_seconds": round(wall, 2), "real_time_factor": round(steps * sim.control_dt / wall, 2)}))
+
+
+if __name__ == "__main__":
+    main()
