@@ -314,6 +314,17 @@ def _cmd_play(args: argparse.Namespace) -> None:
     _emit(result, args.json)
 
 
+def _cmd_serve(args: argparse.Namespace) -> None:
+    import torch
+
+    from padl.viz.web import serve
+
+    torch.set_num_threads(1)
+    if not 0 < args.port < 65536:
+        raise PadlError("--port must be in 1..65535")
+    serve(args.host, args.port, Path(args.policies) if args.policies else None, args.backend)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="padl", description="Language-directed physics-based character animation (PADL).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -445,6 +456,13 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--embedding", help="skill embedding checkpoint (default: the shipped one)")
     pl.add_argument("--json", action="store_true", help="print JSON only")
     pl.set_defaults(func=_cmd_play)
+
+    sv = sub.add_parser("serve", help="live web viewer: type commands, watch the character")
+    sv.add_argument("--host", default="127.0.0.1", help="bind address (default: localhost only)")
+    sv.add_argument("--port", type=int, default=8080)
+    sv.add_argument("--policies", help="folder with facing/, location/, strike/ policy runs (default: the shipped ones)")
+    sv.add_argument("--backend", default="minilm", help="command parser backend")
+    sv.set_defaults(func=_cmd_serve)
     return parser
 
 

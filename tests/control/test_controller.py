@@ -18,21 +18,6 @@ OBJECTS = ["red", "green", "blue", "orange", "purple"]
 
 
 @pytest.fixture(scope="module")
-def policies_dir(tmp_path_factory):
-    """Untrained tiny policies, saved as padl train runs."""
-    root = tmp_path_factory.mktemp("policies")
-    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
-    library = MotionLibrary(load_dataset())
-    for task in ("facing", "location", "strike"):
-        cfg = TrainConfig(task=task, num_envs=2, ppo=PPOConfig(horizon=4),
-                          network=NetworkConfig(discriminator_hidden=(16,)), seed=len(task))
-        sim, env = make_env(cfg, library, latents)
-        with sim:
-            SkillTrainer(env, cfg).save(root / task, {})
-    return root
-
-
-@pytest.fixture(scope="module")
 def controller_parts(policies_dir):
     policies = {t: TaskPolicy.from_run(policies_dir / t) for t in ("facing", "location", "strike")}
     return policies, CommandParser(OBJECTS), SkillSpace.load()

@@ -1,0 +1,193 @@
+"""`padl serve`: the simulated character and blocks live in the browser (viser), driven by
+two text boxes (task command, skill command) that take effect at the next control step.
+
+One thread simulates and drives the character at real time (30 Hz control) and
+moves the scene's nodes; viser's callbacks (its own threads) only change the
+controller's commands, under a lock.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+
+from padl.character.layout import BODY_NAMES, QPOS_SIZE, default_qpos
+from padl.control.controller import Controller
+from padl.control.parser import MAX_COMMAND_CHARS, CommandParser, make_backend
+from padl.control.play import OBJECTS, default_policies_dir, load_policies
+from padl.errors import PadlError
+from padl.sim import SceneConfig, SimConfig, make_simulator
+from padl.sim.scene import BLOCK_COLOURS, ring_layout
+
+
+def _rgb255(rgba) -> tuple[int, int, int]:
+    return tuple(int(round(255 * float(c))) for c in rgba[:3])
+
+
+def _add_geom(scene, name: str, model: mujoco.MjModel, g: int) -> None:
+    """One MuJoCo geom as viser primitives, in its body's frame (capsule = cylinder + 2 spheres)."""
+    kind, size = int(model.geom_type[g]), model.geom_size[g]
+    mat = int(model.geom_matid[g])
+    rgba = model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g]
+    colour, pos, quat = _rgb255(rgba), tuple(model.geom_pos[g]), tuple(model.geom_quat[g])
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        scene.add_icosphere(name, radius=float(size[0]), color=colour, position=pos, wxyz=quat)
+    elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+        scene.add_box(name, color=colour, dimensions=tuple(2 * size), position=pos, wxyz=quat)
+    elif kind in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
+        frame = scene.add_frame(name, show_axes=False, position=pos, wxyz=quat)
+        scene.add_cylinder(f"{name}/body", radius=float(size[0]), height=float(2 * size[1]), color=colour)
+        if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            for end, z in (("a", size[1]), ("b", -size[1])):
+                scene.add_icosphere(f"{name}/{end}", radius=float(size[0]), color=colour, position=(0.0, 0.0, float(z)))
+        del frame
+
+
+class WebViewer:
+    """The live viewer: `start()` begins the simulation thread, `close()` ends everything."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080, policies_dir: Path | None = None,
+                 backend: str = "minilm", embedding: Path | None = None, seed: int = 0):
+        import viser
+
+        from padl.embedding.space import SkillSpace
+
+        policies = load_policies(policies_dir or default_policies_dir())
+        self.parser = CommandParser(list(OBJECTS), make_backend(backend))
+        self.space = SkillSpace.load(embedding)
+        scene_cfg = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0))
+        self.sim = make_simulator(SimConfig(num_envs=1, threads=1), scene_cfg)
+        self.controller = Controller(self.sim, policies, self.parser, self.space)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.paused = False
+        self.steps = 0
+        self.status = "Type a task command (e.g. *knock over the blue block*) and a skill command."
+        self._reset_character()
+
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.port = self.server.get_port()
+        camera = getattr(self.server, "initial_camera", None)
+        if camera is not None:  # look at the character from the front-left, as padl render does
+            camera.position, camera.look_at = (4.0, -4.0, 2.5), (0.0, 0.0, 0.8)
+        scene = self.server.scene
+        scene.add_grid("/floor", width=20.0, height=20.0, cell_size=1.0)
+        model = self.sim.model
+        self._body_nodes = []
+        for b, body in enumerate(BODY_NAMES):
+            self._body_nodes.append(scene.add_frame(f"/character/{body}", show_axes=False))
+            for g in np.flatnonzero(model.geom_bodyid == b + 1):
+                _add_geom(scene, f"/character/{body}/g{g}", model, int(g))
+        self._block_nodes = []
+        for colour in OBJECTS:
+            node = scene.add_frame(f"/blocks/{colour}", show_axes=False)
+            g = model.geom(f"block_{colour}").id
+            scene.add_box(f"/blocks/{colour}/box", color=_rgb255(BLOCK_COLOURS[colour]),
+                          dimensions=tuple(2 * model.geom_size[g]))
+            self._block_nodes.append(node)
+
+        gui = self.server.gui
+        self.task_box = gui.add_text("Task command", "", hint=f"at most {MAX_COMMAND_CHARS} characters")
+        self.skill_box = gui.add_text("Skill command", "", hint="e.g. shield charge forward")
+        self.status_md = gui.add_markdown(self.status)
+        self.pause_button = gui.add_button("Pause")
+        self.reset_button = gui.add_button("Reset")
+        self.task_box.on_update(lambda _: self.set_commands(task=self.task_box.value))
+        self.skill_box.on_update(lambda _: self.set_commands(skill=self.skill_box.value))
+        self.pause_button.on_click(lambda _: self.toggle_pause())
+        self.reset_button.on_click(lambda _: self.reset())
+        self._thread = threading.Thread(target=self._run, daemon=True, name="padl-sim")
+        self._update_nodes()
+
+    # --- commands (called from viser's threads) ---------------------------------------------------
+    def set_commands(self, task: str | None = None, skill: str | None = None) -> None:
+        for text in (task, skill):
+            if text is not None and len(text) > MAX_COMMAND_CHARS:
+                self._set_status(f"**error:** a command is limited to {MAX_COMMAND_CHARS} characters")
+                return
+        task = task.strip() if task is not None and task.strip() else None
+        skill = skill.strip() if skill is not None and skill.strip() else None
+        if task is None and skill is None:
+            return
+        try:
+            with self._lock:
+                self.controller.set_commands(task, skill)
+                if self.controller.task_command is None:
+                    self._set_status(f"skill: *{skill}* (waiting for a task command)")
+                    return
+                task_name, obj, skill_text, _ = self.controller.current()
+        except PadlError as exc:
+            self._set_status(f"**error:** {exc}")
+            return
+        self._set_status(f"task: **{task_name}** · object: **{obj}** · skill: *{skill_text}*")
+
+    def toggle_pause(self) -> None:
+        self.paused = not self.paused
+        self.pause_button.label = "Resume" if self.paused else "Pause"
+
+    def reset(self) -> None:
+        with self._lock:
+            self._reset_character()
+
+    def _set_status(self, text: str) -> None:
+        self.status = text
+        if hasattr(self, "status_md"):
+            self.status_md.content = text
+
+    def _reset_character(self) -> None:
+        self.sim.reset(torch.tensor([0]), torch.as_tensor(default_qpos())[None], torch.zeros(1, QPOS_SIZE - 1))
+
+    # --- the simulation thread ----------------------------------------------------------------------
+    def start(self) -> "WebViewer":
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        dt = self.sim.control_dt
+        next_time = time.perf_counter()
+        while not self._stop.is_set():
+            if not self.paused:
+                with self._lock:
+                    if self.controller.task_command is None:
+                        self.sim.step(torch.zeros(1, self.sim.layout.num_dofs))  # hold the default pose
+                    else:
+                        self.controller.step()
+                    self.steps += 1
+                self._update_nodes()
+            next_time += dt
+            delay = next_time - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                next_time = time.perf_counter()  # fell behind: do not try to catch up
+
+    def _update_nodes(self) -> None:
+        state = self.sim.get_state()
+        with self.server.atomic():
+            for node, pos, quat in zip(self._body_nodes, state.body_pos[0].numpy(), state.body_quat[0].numpy()):
+                node.position, node.wxyz = tuple(pos.astype(float)), tuple(quat.astype(float))
+            for k, node in enumerate(self._block_nodes):
+                node.position = tuple(state.object_pos[0, k].numpy().astype(float))
+                node.wxyz = tuple(state.object_quat[0, k].numpy().astype(float))
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)
+        self.server.stop()
+        self.sim.close()
+
+
+def serve(host: str, port: int, policies_dir: Path | None, backend: str) -> None:
+    viewer = WebViewer(host, port, policies_dir, backend).start()
+    print(f"padl serve: http://{host}:{viewer.port} (Ctrl-C to stop)", flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    finally:
+        viewer.close()
