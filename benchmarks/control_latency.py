@@ -8,7 +8,10 @@ trained ones), saved as `padl train` runs in a temporary folder; or `--policies 
   nothing is cached) -> parse, encode the skill, goal, first action of the new
   policy; median and max over `--commands` pairs, in ms;
 - real time: one character simulated and driven for `--seconds` of simulated
-  time; simulated seconds per wall-clock second (>= 1 is real time).
+  time; simulated seconds per wall-clock second (>= 1 is real time);
+- viewer: `padl serve`'s loop (simulate, drive, move the browser scene's nodes)
+  for `--seconds`, with the strike command set: its busy time per control step
+  against the 1/30 s it has (`viewer_real_time_factor` = 1/30 s / busy time).
 """
 
 from __future__ import annotations
@@ -52,6 +55,20 @@ def untrained_policies(root: Path) -> Path:
     return root
 
 
+def viewer_real_time(policies_root: Path, seconds: float) -> float:
+    from padl.viz.web import WebViewer
+
+    viewer = WebViewer("127.0.0.1", 0, policies_root)
+    try:
+        viewer.set_commands(task="knock over the blue block", skill="run")
+        viewer.start()
+        time.sleep(seconds)
+        steps, busy = viewer.steps, viewer.busy_s
+    finally:
+        viewer.close()
+    return round(steps * viewer.sim.control_dt / busy, 2)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--commands", type=int, default=20)
@@ -59,8 +76,9 @@ def main() -> None:
     ap.add_argument("--policies", type=Path)
     args = ap.parse_args()
     torch.set_num_threads(1)
-    with tempfile.TemporaryDirectory() as tmp:
-        policies = load_policies(args.policies or untrained_policies(Path(tmp)))
+    tmp = tempfile.TemporaryDirectory()
+    policies_root = args.policies or untrained_policies(Path(tmp.name))
+    policies = load_policies(policies_root)
     parser, space = CommandParser(list(OBJECTS)), SkillSpace.load()
     scene = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0))
     with make_simulator(SimConfig(num_envs=1, threads=1), scene) as sim:
@@ -82,7 +100,8 @@ def main() -> None:
         for _ in range(steps):
             ctl.step()
         wall = time.perf_counter() - t0
-    print(json.dumps({"commands": args.commands, "latency_ms_median": round(statistics.median(latencies), 1),
+        viewer_factor = viewer_real_time(policies_root, args.seconds)
+    print(json.dumps({"viewer_real_time_factor": viewer_factor, "commands": args.commands, "latency_ms_median": round(statistics.median(latencies), 1),
                       "latency_ms_max": round(max(latencies), 1), "sim_seconds": round(steps * sim.control_dt, 2),
                       "wall_seconds": round(wall, 2), "real_time_factor": round(steps * sim.control_dt / wall, 2)}))
 

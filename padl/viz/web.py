@@ -67,6 +67,7 @@ class WebViewer:
         self._stop = threading.Event()
         self.paused = False
         self.steps = 0
+        self.busy_s = 0.0  # time spent simulating, driving and updating the scene (for benchmarks)
         self.status = "Type a task command (e.g. *knock over the blue block*) and a skill command."
         self._reset_character()
 
@@ -152,6 +153,7 @@ class WebViewer:
         next_time = time.perf_counter()
         while not self._stop.is_set():
             if not self.paused:
+                t0 = time.perf_counter()
                 with self._lock:
                     if self.controller.task_command is None:
                         self.sim.step(torch.zeros(1, self.sim.layout.num_dofs))  # hold the default pose
@@ -159,6 +161,7 @@ class WebViewer:
                         self.controller.step()
                     self.steps += 1
                 self._update_nodes()
+                self.busy_s += time.perf_counter() - t0
             next_time += dt
             delay = next_time - time.perf_counter()
             if delay > 0:
