@@ -58,6 +58,9 @@ class MotionState:
         return self.qvel[:, 6:]
 
 
+MAX_HINGE_RATE = 25.0  # rad/s: a cap on reference hinge rates (see `_frame_velocities`)
+
+
 class MotionLibrary:
     def __init__(self, dataset: Dataset):
         if not dataset.clips:
@@ -105,7 +108,11 @@ class MotionLibrary:
         self.lin_vel = (b[:, 0:3] - a[:, 0:3]) * fps
         dq = quat_mul(quat_normalize(b[:, 3:7]), quat_conj(quat_normalize(a[:, 3:7])))
         self.ang_vel = quat_to_exp_map(dq) * fps  # world frame
-        self.dof_vel = (b[:, 7:] - a[:, 7:]) * fps
+        # hinge angles of a 3-DoF joint can jump between equivalent x-y-z decompositions (or at a
+        # clamped limit) from one frame to the next; such a jump is no motion, so rates are capped
+        # at what a human joint reaches (70 of the 2007 built-in frames had up to 191 rad/s, and
+        # reference-state starts from them made MuJoCo restart the simulation)
+        self.dof_vel = ((b[:, 7:] - a[:, 7:]) * fps).clamp(-MAX_HINGE_RATE, MAX_HINGE_RATE)
 
     # --- sampling -----------------------------------------------------------
     def sample_clips(self, n: int, generator: torch.Generator | None = None) -> Tensor:

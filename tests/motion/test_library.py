@@ -138,3 +138,22 @@ def test_cached_demo_table_matches_direct_transitions(tmp_path, rng):
     rows = [(obs == x).all(-1).nonzero()[0, 0].item() for x in a]
     assert all(torch.equal(obs[r + 1], y) for r, y in zip(rows, b))
     assert lib.demo_table(dt)[0] is obs  # cached
+
+
+def test_reference_states_have_bounded_rates_and_start_stable_simulations():
+    from padl.motion.dataset import load_dataset
+    from padl.motion.library import MAX_HINGE_RATE, MotionLibrary
+    from padl.sim import SimConfig, make_simulator
+
+    lib = MotionLibrary(load_dataset())
+    assert lib.dof_vel.abs().max() <= MAX_HINGE_RATE
+    # the built-in clips' x-y-z decompositions jump in places; before the cap, about 1 % of
+    # reference-state starts made MuJoCo restart the simulation within three control steps
+    gen = torch.Generator().manual_seed(1)
+    with make_simulator(SimConfig(num_envs=128)) as sim:
+        for _ in range(3):
+            clips, _, ref = lib.reference_state_init(128, gen)
+            sim.reset(torch.arange(128), ref.qpos, ref.qvel)
+            for _ in range(3):
+                sim.step(ref.qpos[:, 7:].float())
+                assert not sim.get_state().unstable.any()
