@@ -101,7 +101,8 @@ def main() -> None:
             ctl.step()
         wall = time.perf_counter() - t0
         viewer_factor = viewer_real_time(policies_root, args.seconds)
-    print(json.dumps({"viewer_real_time_factor": viewer_factor, "commands": args.commands, "latency_ms_median": round(statistics.median(latencies), 1),
+    print(json.dumps({"viewer_real_time_factor": viewer_factor, "commands": args.commands,
+                      "latencies_ms": [round(x, 1) for x in latencies], "latency_ms_median": round(statistics.median(latencies), 1),
                       "latency_ms_max": round(max(latencies), 1), "sim_seconds": round(steps * sim.control_dt, 2),
                       "wall_seconds": round(wall, 2), "real_time_factor": round(steps * sim.control_dt / wall, 2)}))
 
