@@ -27,7 +27,7 @@ import torch
 
 from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.control.controller import Controller
-from padl.control.parser import CommandParser
+from padl.control.parser import CommandParser, make_backend
 from padl.control.play import OBJECTS, load_policies
 from padl.embedding.checkpoint import read_checkpoint
 from padl.embedding.space import SkillSpace, default_checkpoint_dir
@@ -79,7 +79,8 @@ def main() -> None:
     tmp = tempfile.TemporaryDirectory()
     policies_root = args.policies or untrained_policies(Path(tmp.name))
     policies = load_policies(policies_root)
-    parser, space = CommandParser(list(OBJECTS)), SkillSpace.load()
+    space = SkillSpace.load()
+    parser = CommandParser(list(OBJECTS), make_backend("minilm", space.text_encoder))
     scene = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0))
     with make_simulator(SimConfig(num_envs=1, threads=1), scene) as sim:
         sim.reset(torch.tensor([0]), torch.as_tensor(default_qpos())[None], torch.zeros(1, QPOS_SIZE - 1))

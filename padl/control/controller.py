@@ -109,7 +109,9 @@ class Controller:
                      blend: tuple[str, float] | None = None) -> None:
         """Change the task command, the skill command, or the skill blend (a second skill command
         and its weight in [0, 1]); each takes effect at the next step. None keeps the current one."""
+        skill_texts = [t for t in (skill_command, blend[0] if blend else None) if t and t not in self._latents]
         if task_command is not None:
+            self.parser.prefetch(task_command, self.space.text_encoder, skill_texts)
             parsed = self.parser.parse(task_command)
             if parsed.task not in self.policies:
                 raise PadlError(f"no {parsed.task} policy is loaded for {task_command!r}")

@@ -65,6 +65,10 @@ class ParsedCommand:
 class ParserBackend:
     """Answers the two questions with probabilities over the candidates."""
 
+    def texts_to_encode(self, task_command: str) -> list[str]:
+        """Sentences the backend will embed for this command (so a caller can batch them with its own)."""
+        return []
+
     def task_scores(self, task_command: str) -> dict[str, float]:
         raise NotImplementedError
 
@@ -163,10 +167,16 @@ class MiniLMBackend(ParserBackend):
         p = torch.softmax(values / self.temperature, dim=0)
         return {k: float(v) for k, v in zip(keys, p)}
 
-    def task_scores(self, task_command: str) -> dict[str, float]:
+    @staticmethod
+    def task_query(task_command: str) -> str:
         # the verb phrase matters, not which object: "the red block" -> "it"
-        query = _OBJECT_PHRASE.sub("it", task_command.strip().rstrip(".!"), count=1)
-        sims = (self._embed([query]) @ self._example_emb.T)[0]
+        return _OBJECT_PHRASE.sub("it", task_command.strip().rstrip(".!"), count=1)
+
+    def texts_to_encode(self, task_command: str) -> list[str]:
+        return [self.task_query(task_command)]
+
+    def task_scores(self, task_command: str) -> dict[str, float]:
+        sims = (self._embed([self.task_query(task_command)]) @ self._example_emb.T)[0]
         best = torch.stack([sims[[i for i, (t, _) in enumerate(self._examples) if t == task]].max() for task in TASKS])
         return self._softmax(list(TASKS), best)
 
@@ -234,9 +244,10 @@ class HFMultipleChoiceBackend(ParserBackend):
         return {o: float(v) for o, v in zip(objects, p)}
 
 
-def make_backend(name: str = "minilm") -> ParserBackend:
+def make_backend(name: str = "minilm", encoder=None) -> ParserBackend:
+    """`encoder`: a MiniLM `TextEncoder` to share (e.g. the skill space's), for the minilm backend."""
     if name == "minilm":
-        return MiniLMBackend()
+        return MiniLMBackend(encoder if encoder is not None and encoder.name == "minilm" else None)
     if name.startswith("hf-mc:"):
         return HFMultipleChoiceBackend(Path(name.removeprefix("hf-mc:")).expanduser())
     raise PadlError(f"unknown parser backend {name!r} (known: minilm, hf-mc:/path/to/model)")
@@ -255,6 +266,15 @@ class CommandParser:
         self.objects = list(objects)
         self.backend = backend or MiniLMBackend()
         self._cache: dict[str, ParsedCommand] = {}
+
+    def prefetch(self, command: str, encoder, extra: list[str]) -> None:
+        """Embed what parsing `command` needs together with `extra` texts in one encoder call,
+        when the backend uses that same encoder (about 14 ms instead of 2 x 11 ms for MiniLM)."""
+        texts = list(extra)
+        if command not in self._cache and getattr(self.backend, "encoder", None) is encoder:
+            texts += self.backend.texts_to_encode(split_command(command)[0])
+        if texts:
+            encoder.encode(texts)
 
     def parse(self, command: str) -> ParsedCommand:
         check_command(command)

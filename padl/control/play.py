@@ -106,8 +106,8 @@ def play(out: Path, seconds: float, seed: int = 0, task_command: str | None = No
     if script[0].task is None:
         raise PadlError("a task command is needed")
     policies = load_policies(policies_dir or default_policies_dir())
-    parser = CommandParser(list(OBJECTS), make_backend(backend))
     space = SkillSpace.load(embedding)
+    parser = CommandParser(list(OBJECTS), make_backend(backend, space.text_encoder))
     torch.manual_seed(seed)
     angle = float(torch.empty(1).uniform_(-math.pi, math.pi, generator=torch.Generator().manual_seed(seed)))
     scene = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0, start_angle=angle))

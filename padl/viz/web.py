@@ -58,8 +58,8 @@ class WebViewer:
         from padl.embedding.space import SkillSpace
 
         policies = load_policies(policies_dir or default_policies_dir())
-        self.parser = CommandParser(list(OBJECTS), make_backend(backend))
         self.space = SkillSpace.load(embedding)
+        self.parser = CommandParser(list(OBJECTS), make_backend(backend, self.space.text_encoder))
         scene_cfg = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0))
         self.sim = make_simulator(SimConfig(num_envs=1, threads=1), scene_cfg)
         self.controller = Controller(self.sim, policies, self.parser, self.space)
