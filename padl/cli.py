@@ -285,8 +285,8 @@ def _cmd_command_parse(args: argparse.Namespace) -> None:
 
     objects = [o.strip().lower() for o in args.objects.split(",") if o.strip()]
     parser = CommandParser(objects, make_backend(args.backend))
-    for raw in sys.stdin:
-        line = raw.rstrip("\n").rstrip("\r")
+    for raw in sys.stdin.buffer:  # bytes: one undecodable line must not stop the others
+        line = raw.decode("utf-8", errors="replace").rstrip("\n").rstrip("\r")
         try:
             check_command(line)
             result = parser.parse(line).to_json()

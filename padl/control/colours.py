@@ -129,8 +129,11 @@ def ground_colour(rgb: tuple[float, float, float], objects: dict[str, tuple[floa
     if chroma < MIN_CHROMA:
         d = np.linalg.norm(srgb_to_oklab(obj) - srgb_to_oklab(np.array(rgb)), axis=-1)
         return {n: float(np.exp(-4.0 * x)) for n, x in zip(names, d)}
-    obj_hue, _ = hue_and_chroma(obj)
-    scores = {n: float(np.exp(-hue_distance(h, hue) / 40.0)) for n, h in zip(names, obj_hue)}
+    obj_hue, obj_chroma = hue_and_chroma(obj)
+    # a grey object has no hue to match: it scores by plain Oklab distance, well below a hue match
+    lab_d = np.linalg.norm(srgb_to_oklab(obj) - srgb_to_oklab(np.array(rgb)), axis=-1)
+    scores = {n: float(np.exp(-hue_distance(h, hue) / 40.0) if c >= MIN_CHROMA else 0.5 * np.exp(-4.0 * d))
+              for n, h, c, d in zip(names, obj_hue, obj_chroma, lab_d)}
     term = basic_term(rgb)
     for n in names:
         if term is not None and basic_term(objects[n]) == term:

@@ -19,10 +19,10 @@ from torch import Tensor
 
 from padl.character.rotations import slerp
 from padl.config import config_from_dict
-from padl.control.parser import CommandParser
+from padl.control.parser import CommandParser, check_command
 from padl.embedding.checkpoint import read_checkpoint
 from padl.env.actions import action_to_pd_targets, make_action_mapping
-from padl.env.observations import observation_indices, observe_state
+from padl.env.observations import observation_indices, observation_size, observe_state
 from padl.env.tasks.tasks import FacingTask, make_task
 from padl.errors import PadlError
 from padl.rl.networks import GaussianPolicy
@@ -99,6 +99,12 @@ class Controller:
         self.sim, self.policies, self.parser, self.space = sim, policies, parser, skill_space
         layout = sim.layout
         self.obs_indices = observation_indices(layout)
+        char = observation_size(self.obs_indices, layout.num_dofs)
+        for task, p in policies.items():
+            want = char + make_task(task, 1).goal_dim + skill_space.dim
+            if p.obs_norm.mean.numel() != want:
+                raise PadlError(f"the {task} policy takes {p.obs_norm.mean.numel()} inputs, not {want}: "
+                                f"was it trained with this skill embedding ({skill_space.dim}-D)?")
         self._mappings = {t: make_action_mapping(layout, p.action_offset) for t, p in policies.items()}
         self._latents: dict[str, Tensor] = {}
         self.task_command: str | None = None
@@ -109,6 +115,11 @@ class Controller:
                      blend: tuple[str, float] | None = None) -> None:
         """Change the task command, the skill command, or the skill blend (a second skill command
         and its weight in [0, 1]); each takes effect at the next step. None keeps the current one."""
+        if blend is not None and not 0.0 <= blend[1] <= 1.0:  # check everything before changing anything
+            raise PadlError("the blend weight must be in [0, 1]")
+        for text in (task_command, skill_command, blend[0] if blend else None):
+            if text is not None:
+                check_command(text)
         skill_texts = [t for t in (skill_command, blend[0] if blend else None) if t and t not in self._latents]
         if task_command is not None:
             self.parser.prefetch(task_command, self.space.text_encoder, skill_texts)
@@ -119,12 +130,12 @@ class Controller:
         if skill_command is not None:
             self.skill_command = skill_command
         if blend is not None:
-            if not 0.0 <= blend[1] <= 1.0:
-                raise PadlError("the blend weight must be in [0, 1]")
             self.blend = blend
 
     def skill_latent(self, command: str) -> Tensor:
         if command not in self._latents:
+            if len(self._latents) >= 1024:  # bounded: a live session sees endless new commands
+                self._latents.pop(next(iter(self._latents)))
             self._latents[command] = self.space.encode_text([command])[0].float()
         return self._latents[command]
 

@@ -34,6 +34,7 @@ TASK_DESCRIPTIONS = {
     "strike": "knock over a specified object",
 }
 MAX_COMMAND_CHARS = 500
+MAX_CACHED_COMMANDS = 1024
 
 
 def task_candidates(command: str) -> tuple[str, list[str]]:
@@ -84,6 +85,7 @@ _GENERIC_STRIKE = {"hit", "strike", "knock", "topple", "destroy", "smash", "atta
 _MANNER_STRIKE = {"kick", "punch", "slash", "bash", "slam", "stab", "chop", "hack", "headbutt", "shove", "ram",
                   "charge", "tackle", "elbow", "swipe", "cut", "whack", "smack", "body slam", "shoulder charge",
                   "shield bash", "shield charge"}
+_PLAIN_TURN = {"turn", "rotate", "try", "want", "need", "have", "going", "move"}
 _TASK_VERBS = {"face", "look", "watch", "turn", "stare", "gaze", "orient", "rotate", "point", "knock", "topple",
                "hit", "strike", "destroy", "go", "approach", "reach", "head", "attack", "smash", "push", "tip"}
 _MANNER_CLAUSE = re.compile(r"^(?P<task>.+?)\s*,?\s+(?P<conn>while|by|using|with)\s+(?:(?:a|an|his|the)\s+)?"
@@ -97,13 +99,19 @@ def _mentions_object(text: str) -> bool:
     return bool(re.search(rf"\b{_OBJECT_WORDS}\b", text, re.IGNORECASE)) or find_colour(text) is not None
 
 
+# words that ask politely or sequence, not part of the task or the skill
+_FILLER = re.compile(r"^(?:(?:please|now|then|ok|okay|and|so|hey|bob|can you|could you|would you|will you|"
+                     r"i want you to|i'd like you to|i would like you to|try to|go ahead and)[\s,]+)+", re.IGNORECASE)
+
+
 def split_command(command: str) -> tuple[str, str | None]:
     """A command that also says how to move -> (task command, skill command or None)."""
-    text = " ".join(command.strip().split())
+    text = " ".join(command.strip().split()).rstrip(" .!?;,")
+    text = _FILLER.sub("", text) or text
     m = _MANNER_CLAUSE.match(text)
     if m and _mentions_object(m["task"]) and not _mentions_object(m["skill"]):
         task, inner = split_command(m["task"])  # "slash the block with your sword": both parts are the skill
-        skill = m["skill"].rstrip(" .!")
+        skill = m["skill"].rstrip(" .!?;,")
         return task, f"{inner} {m['conn'].lower()} {skill}" if inner else skill
     m = _DESTINATION.match(text)
     if m and not _mentions_object(m["verb"]):  # "send the block crashing to the ground" is no destination
@@ -112,6 +120,8 @@ def split_command(command: str) -> tuple[str, str | None]:
         first_rest = rest.split()[0].lower() if rest.split() else ""
         if first_rest in _TASK_VERBS:  # "spin to face the red block": the task follows
             task = rest
+            if words and words[-1] in _PLAIN_TURN:  # "turn to face ...": no manner in "turn"
+                return task, None
         else:
             task = f"go {m['prep'].strip()} {rest}".strip()
         generic = bool(words) and words[0] in _GENERIC_GO  # "go", "get close", "come over"
@@ -121,8 +131,8 @@ def split_command(command: str) -> tuple[str, str | None]:
     lowered = text.lower()
     for verb in sorted(_MANNER_STRIKE, key=len, reverse=True):
         if lowered.startswith(verb + " "):
-            rest = text[len(verb) + 1:]
-            rest = re.sub(r"\s+(over|down)$", "", rest)
+            rest = re.sub(r"^(?:over|down|at|into)\s+", "", text[len(verb) + 1:], flags=re.IGNORECASE)
+            rest = re.sub(r"\s+(?:over|down)$", "", rest, flags=re.IGNORECASE)
             return f"knock over {rest}", verb
     return text, None
 
@@ -144,6 +154,9 @@ TASK_EXAMPLES: dict[str, tuple[str, ...]] = {
 # "the navy blue block", "that one": the object's noun phrase, which says nothing about the task
 _OBJECT_PHRASE = re.compile(rf"\b(the|a|an|that|this)\s+(?:(?!(?:on|at|to|of|in|with|near|by)\b)[a-z\-]+\s+){{0,4}}?"
                             rf"{_OBJECT_WORDS}\b", re.IGNORECASE)
+
+
+_MAX_THING_WORDS = 24  # words of a command searched for lexicon things (bounds the work per command)
 
 
 class MiniLMBackend(ParserBackend):
@@ -203,7 +216,7 @@ class MiniLMBackend(ParserBackend):
 
     def _thing_mention(self, text: str, threshold: float = 0.6) -> str | None:
         """The colour name of the best-matching lexicon thing among the command's word n-grams."""
-        words = re.findall(r"[a-z]+", text.lower())
+        words = re.findall(r"[a-z]+", text.lower())[:_MAX_THING_WORDS]
         grams = [" ".join(words[i:i + n]) for n in (1, 2, 3) for i in range(len(words) - n + 1)]
         if not grams:
             return None
@@ -221,13 +234,14 @@ class HFMultipleChoiceBackend(ParserBackend):
     def __init__(self, path: Path):
         from transformers import AutoModelForMultipleChoice, AutoTokenizer
 
-        if not path.is_dir():
+        if not str(path).strip() or not path.is_dir():
             raise PadlError(f"{path}: no such model directory")
         try:
             self.tokenizer = AutoTokenizer.from_pretrained(str(path), local_files_only=True)
             self.model = AutoModelForMultipleChoice.from_pretrained(str(path), local_files_only=True).eval()
-        except (OSError, ValueError) as exc:
-            raise PadlError(f"{path}: not a multiple-choice model ({exc})") from None
+        except Exception as exc:  # transformers raises many kinds, with multi-line messages
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise PadlError(f"{path}: not a multiple-choice model ({first})") from None
 
     def _answer(self, context: str, endings: list[str]) -> torch.Tensor:
         enc = self.tokenizer([context] * len(endings), endings, return_tensors="pt", padding=True, truncation=True)
@@ -249,7 +263,10 @@ def make_backend(name: str = "minilm", encoder=None) -> ParserBackend:
     if name == "minilm":
         return MiniLMBackend(encoder if encoder is not None and encoder.name == "minilm" else None)
     if name.startswith("hf-mc:"):
-        return HFMultipleChoiceBackend(Path(name.removeprefix("hf-mc:")).expanduser())
+        where = name.removeprefix("hf-mc:").strip()
+        if not where:
+            raise PadlError("hf-mc: needs a model directory, e.g. hf-mc:/models/bert-swag")
+        return HFMultipleChoiceBackend(Path(where).expanduser())
     raise PadlError(f"unknown parser backend {name!r} (known: minilm, hf-mc:/path/to/model)")
 
 
@@ -263,6 +280,8 @@ class CommandParser:
         unknown = [o for o in objects if o not in table]
         if unknown:
             raise PadlError(f"unknown colour {unknown[0]!r} for an object")
+        if len(set(objects)) != len(objects):
+            raise PadlError("two objects share a colour")
         self.objects = list(objects)
         self.backend = backend or MiniLMBackend()
         self._cache: dict[str, ParsedCommand] = {}
@@ -282,6 +301,8 @@ class CommandParser:
             task_command, skill = split_command(command)
             tasks = self.backend.task_scores(task_command)
             objs = self.backend.object_scores(task_command, self.objects)
+            if len(self._cache) >= MAX_CACHED_COMMANDS:  # a long session must not grow without bound
+                self._cache.pop(next(iter(self._cache)))
             self._cache[command] = ParsedCommand(command, max(tasks, key=tasks.get), max(objs, key=objs.get), skill,
                                                  tasks, objs)
         return self._cache[command]
@@ -292,3 +313,5 @@ def check_command(command: str) -> None:
         raise PadlError("empty command")
     if len(command) > MAX_COMMAND_CHARS:
         raise PadlError(f"command longer than {MAX_COMMAND_CHARS} characters")
+    if not re.search(r"[^\W\d_]", command):
+        raise PadlError("a command needs words")

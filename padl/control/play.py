@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.control.controller import CONTROL_TASKS, Controller, TaskPolicy
-from padl.control.parser import CommandParser, make_backend
+from padl.control.parser import CommandParser, check_command, make_backend
 from padl.env.tasks.rewards import STRIKE_TIPPED, compute_block_up
 from padl.errors import PadlError
 from padl.sim import SceneConfig, SimConfig, make_simulator
@@ -58,23 +58,37 @@ class ScriptEntry:
 
 def load_script(path: Path) -> list[ScriptEntry]:
     try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise PadlError(f"{path}: not valid YAML ({exc})") from None
+        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise PadlError(f"{path}: not a valid UTF-8 YAML file ({str(exc).splitlines()[0]})") from None
     if not isinstance(raw, list) or not raw:
         raise PadlError(f"{path}: a script is a non-empty list of {{at, task, skill}} entries")
     entries = []
     for i, item in enumerate(raw):
+        where = f"{path}: entry {i}"
         if not isinstance(item, dict) or not set(item) <= {"at", "task", "skill", "blend"} or "at" not in item:
-            raise PadlError(f"{path}: entry {i} needs 'at' and only task, skill, blend")
+            raise PadlError(f"{where} needs 'at' and only task, skill, blend")
+        at = item["at"]
+        if isinstance(at, bool) or not isinstance(at, (int, float)) or not math.isfinite(at) or at < 0:
+            raise PadlError(f"{where}: 'at' must be a number of seconds >= 0")
+        for key in ("task", "skill"):
+            if item.get(key) is not None:
+                if not isinstance(item[key], str):
+                    raise PadlError(f"{where}: {key} must be a string")
+                check_command(item[key])
         blend = item.get("blend")
-        if blend is not None and not (isinstance(blend, list) and len(blend) == 2):
-            raise PadlError(f"{path}: entry {i}: blend is [skill command, weight]")
-        entries.append(ScriptEntry(float(item["at"]), item.get("task"), item.get("skill"),
-                                   (str(blend[0]), float(blend[1])) if blend else None))
+        if blend is not None:
+            ok = isinstance(blend, list) and len(blend) == 2 and isinstance(blend[0], str)
+            ok = ok and isinstance(blend[1], (int, float)) and not isinstance(blend[1], bool) and 0 <= blend[1] <= 1
+            if not ok:
+                raise PadlError(f"{where}: blend is [skill command, weight in [0, 1]]")
+            check_command(blend[0])
+        entries.append(ScriptEntry(float(at), item.get("task"), item.get("skill"),
+                                   (blend[0], float(blend[1])) if blend else None))
+    entries.sort(key=lambda e: e.at)
     if entries[0].task is None:
-        raise PadlError(f"{path}: the first entry needs a task command")
-    return sorted(entries, key=lambda e: e.at)
+        raise PadlError(f"{path}: the earliest entry needs a task command")
+    return entries
 
 
 def task_success(task: str, root_pos: torch.Tensor, root_quat: torch.Tensor, obj_pos: torch.Tensor,
@@ -105,6 +119,11 @@ def play(out: Path, seconds: float, seed: int = 0, task_command: str | None = No
     script = script or [ScriptEntry(0.0, task_command, skill_command)]
     if script[0].task is None:
         raise PadlError("a task command is needed")
+    for text in (script[0].task, script[0].skill):
+        if text is not None:
+            check_command(text)
+    if not 0 <= seed < 2**63:
+        raise PadlError("--seed must be in [0, 2^63)")
     policies = load_policies(policies_dir or default_policies_dir())
     space = SkillSpace.load(embedding)
     parser = CommandParser(list(OBJECTS), make_backend(backend, space.text_encoder))
@@ -135,4 +154,4 @@ def play(out: Path, seconds: float, seed: int = 0, task_command: str | None = No
         count = write_video(render_qpos(sim.model, frames, render or RenderConfig()), out, 1.0 / sim.control_dt)
     task, obj, skill = current_task
     return {"task": task, "object": obj, "skill": skill, "success": bool(succeeded),
-            "seconds": round(count * sim.control_dt, 4)}
+            "seconds": round((count - 1) * sim.control_dt, 4)}  # frames = steps + the initial one

@@ -31,19 +31,24 @@ class TextEncoder:
         self.name = name
         self.batch_size = batch_size
         self._cache: dict[str, Tensor] = {}
+        self.max_cached = 100_000
 
     def encode(self, texts: list[str]) -> Tensor:
         """(N,) strings -> (N, D) float32 embeddings."""
-        missing = [t for t in dict.fromkeys(texts) if t not in self._cache]
+        rows = {t: self._cache[t] for t in dict.fromkeys(texts) if t in self._cache}
+        missing = [t for t in dict.fromkeys(texts) if t not in rows]
         for start in range(0, len(missing), self.batch_size):
             chunk = missing[start : start + self.batch_size]
             with torch.inference_mode():
                 out = self._encode_batch(chunk).float().cpu()
             for text, row in zip(chunk, out):
-                self._cache[text] = row.clone()
+                rows[text] = row.clone()
+                if len(self._cache) >= self.max_cached:  # bounded: a live session sees endless new texts
+                    self._cache.pop(next(iter(self._cache)))
+                self._cache[text] = rows[text]
         if not texts:
             return torch.zeros(0, self.dim)
-        return torch.stack([self._cache[t] for t in texts])
+        return torch.stack([rows[t] for t in texts])
 
     def _encode_batch(self, texts: list[str]) -> Tensor:
         raise NotImplementedError

@@ -8,6 +8,8 @@ controller's commands, under a lock.
 
 from __future__ import annotations
 
+import html
+import re
 import threading
 import time
 from pathlib import Path
@@ -23,6 +25,11 @@ from padl.control.play import OBJECTS, default_policies_dir, load_policies
 from padl.errors import PadlError
 from padl.sim import SceneConfig, SimConfig, make_simulator
 from padl.sim.scene import BLOCK_COLOURS, ring_layout
+
+
+def _md_escape(text: str) -> str:
+    """User text shown in the status markdown: no HTML, no markdown syntax (viser renders raw HTML)."""
+    return re.sub(r"([\\`*_{}\[\]()#+\-.!|>~])", r"\\\1", html.escape(text, quote=True))
 
 
 def _rgb255(rgba) -> tuple[int, int, int]:
@@ -52,7 +59,7 @@ class WebViewer:
     """The live viewer: `start()` begins the simulation thread, `close()` ends everything."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, policies_dir: Path | None = None,
-                 backend: str = "minilm", embedding: Path | None = None, seed: int = 0):
+                 backend: str = "minilm", embedding: Path | None = None):
         import viser
 
         from padl.embedding.space import SkillSpace
@@ -63,7 +70,8 @@ class WebViewer:
         scene_cfg = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0))
         self.sim = make_simulator(SimConfig(num_envs=1, threads=1), scene_cfg)
         self.controller = Controller(self.sim, policies, self.parser, self.space)
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()  # the simulation and the controller's commands
+        self._edit_lock = threading.Lock()  # one text-box edit at a time, each applying the box's latest value
         self._stop = threading.Event()
         self.paused = False
         self.steps = 0
@@ -98,14 +106,21 @@ class WebViewer:
         self.status_md = gui.add_markdown(self.status)
         self.pause_button = gui.add_button("Pause")
         self.reset_button = gui.add_button("Reset")
-        self.task_box.on_update(lambda _: self.set_commands(task=self.task_box.value))
-        self.skill_box.on_update(lambda _: self.set_commands(skill=self.skill_box.value))
+        self.task_box.on_update(lambda _: self._edited("task"))
+        self.skill_box.on_update(lambda _: self._edited("skill"))
         self.pause_button.on_click(lambda _: self.toggle_pause())
         self.reset_button.on_click(lambda _: self.reset())
         self._thread = threading.Thread(target=self._run, daemon=True, name="padl-sim")
         self._update_nodes()
 
     # --- commands (called from viser's threads) ---------------------------------------------------
+    def _edited(self, which: str) -> None:
+        # viser runs callbacks on a thread pool, one per keystroke: serialise them and read the
+        # box's value inside, so the last edit applied is always the latest text
+        with self._edit_lock:
+            box = self.task_box if which == "task" else self.skill_box
+            self.set_commands(**{which: box.value})
+
     def set_commands(self, task: str | None = None, skill: str | None = None) -> None:
         for text in (task, skill):
             if text is not None and len(text) > MAX_COMMAND_CHARS:
@@ -116,16 +131,20 @@ class WebViewer:
         if task is None and skill is None:
             return
         try:
+            # parsing and encoding (tens of ms) happen outside the simulation's lock: they fill caches
+            if task is not None:
+                self.parser.parse(task)
+            if skill is not None:
+                self.controller.skill_latent(skill)
             with self._lock:
                 self.controller.set_commands(task, skill)
                 if self.controller.task_command is None:
-                    self._set_status(f"skill: *{skill}* (waiting for a task command)")
+                    self._set_status(f"skill: *{_md_escape(skill or '')}* (waiting for a task command)")
                     return
                 task_name, obj, skill_text, _ = self.controller.current()
+                self._set_status(f"task: **{task_name}** · object: **{obj}** · skill: *{_md_escape(skill_text)}*")
         except PadlError as exc:
-            self._set_status(f"**error:** {exc}")
-            return
-        self._set_status(f"task: **{task_name}** · object: **{obj}** · skill: *{skill_text}*")
+            self._set_status(f"**error:** {_md_escape(str(exc))}")
 
     def toggle_pause(self) -> None:
         self.paused = not self.paused
@@ -134,6 +153,7 @@ class WebViewer:
     def reset(self) -> None:
         with self._lock:
             self._reset_character()
+        self._update_nodes()  # drawn even while paused
 
     def _set_status(self, text: str) -> None:
         self.status = text
@@ -154,13 +174,17 @@ class WebViewer:
         while not self._stop.is_set():
             if not self.paused:
                 t0 = time.perf_counter()
-                with self._lock:
-                    if self.controller.task_command is None:
-                        self.sim.step(torch.zeros(1, self.sim.layout.num_dofs))  # hold the default pose
-                    else:
-                        self.controller.step()
-                    self.steps += 1
-                self._update_nodes()
+                try:
+                    with self._lock:
+                        if self.controller.task_command is None:
+                            self.sim.step(torch.zeros(1, self.sim.layout.num_dofs))  # hold the default pose
+                        else:
+                            self.controller.step()
+                        self.steps += 1
+                    self._update_nodes()
+                except Exception as exc:  # keep serving: show the problem and wait for a reset
+                    self.paused = True
+                    self._set_status(f"**error:** the simulation stopped ({_md_escape(str(exc))}); press Reset")
                 self.busy_s += time.perf_counter() - t0
             next_time += dt
             delay = next_time - time.perf_counter()
@@ -170,7 +194,8 @@ class WebViewer:
                 next_time = time.perf_counter()  # fell behind: do not try to catch up
 
     def _update_nodes(self) -> None:
-        state = self.sim.get_state()
+        with self._lock:
+            state = self.sim.get_state()
         with self.server.atomic():
             for node, pos, quat in zip(self._body_nodes, state.body_pos[0].numpy(), state.body_quat[0].numpy()):
                 node.position, node.wxyz = tuple(pos.astype(float)), tuple(quat.astype(float))
@@ -192,5 +217,7 @@ def serve(host: str, port: int, policies_dir: Path | None, backend: str) -> None
     try:
         while True:
             time.sleep(1.0)
+    except KeyboardInterrupt:  # the way to stop it: not an error
+        pass
     finally:
         viewer.close()

@@ -93,3 +93,20 @@ def test_padl_play_writes_a_video_and_a_summary(policies_dir, tmp_path, capsys):
     assert main(["play", "--task-command", "go to the red block", "--out", str(tmp_path / "x.mp4"),
                  "--policies", str(tmp_path / "none")]) == 2
     assert not (tmp_path / "x.mp4").exists()
+
+
+@pytest.mark.parametrize("text, message", [
+    ("- {at: abc, task: go to the red block}\n", "'at'"),
+    ("- {at: 0, task: 5}\n", "string"),
+    ("- {at: 0, task: go to the red block, blend: [walk, 2]}\n", "blend"),
+    ("- {at: 5, task: go to the red block}\n- {at: 0, skill: run}\n", "earliest"),
+    ("[1, 2\n", "YAML"),
+])
+def test_bad_scripts_are_refused_in_one_line(tmp_path, text, message):
+    from padl.control.play import load_script
+    from padl.errors import PadlError
+
+    path = tmp_path / "script.yaml"
+    path.write_text(text)
+    with pytest.raises(PadlError, match=message):
+        load_script(path)

@@ -141,8 +141,9 @@ def test_hf_multiple_choice_backend_with_a_tiny_random_bert(tmp_path):
 def test_cli_parses_each_line_and_reports_errors_per_line(monkeypatch, capsys):
     from padl.cli import main
 
-    lines = ["topple the crimson block", "", "x" * 501, "look at the navy pillar"]
-    monkeypatch.setattr("sys.stdin", io.StringIO("\n".join(lines) + "\n"))
+    lines = ["topple the crimson block", "", "x" * 501, "look at the navy pillar", "!!!", "go to the r\ufffdd block"]
+    data = "\n".join(lines[:5]).encode() + b"\ngo to the r\xffd block\n"  # one line is not valid UTF-8
+    monkeypatch.setattr("sys.stdin", io.TextIOWrapper(io.BytesIO(data)))
     assert main(["command", "parse", "--objects", "red,green,blue,orange,purple", "--json"]) == 0
     out = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert [o["command"] for o in out] == lines
@@ -150,4 +151,29 @@ def test_cli_parses_each_line_and_reports_errors_per_line(monkeypatch, capsys):
     assert set(out[0]["scores"]) == {"task", "object"} and set(out[0]["scores"]["object"]) == set(OBJECTS)
     assert "error" in out[1] and "error" in out[2] and "task" not in out[2]
     assert out[3]["task"] == "facing" and out[3]["object"] == "blue"
+    assert "error" in out[4] and out[5]["task"] == "location"  # the bad byte became U+FFFD, the line went on
     assert main(["command", "parse", "--objects", "red,notacolour", "--json"]) == 2
+
+
+def test_commands_without_words_duplicate_objects_and_grey_objects():
+    from padl.control.parser import check_command
+
+    for bad in ("", "   ", "!!!", "123"):
+        with pytest.raises(PadlError):
+            check_command(bad)
+    with pytest.raises(PadlError):
+        CommandParser(["red", "red"], backend=object())
+    # a grey object has no hue: a pink goes to the red block, not to the black one
+    scores = ground_colour(colour_table()["pink"], {"black": (0.0, 0.0, 0.0), "red": BLOCK_COLOURS["red"],
+                                                    "white": (1.0, 1.0, 1.0)})
+    assert max(scores, key=scores.get) == "red"
+
+
+@pytest.mark.parametrize("command, task, skill", [
+    ("please go to the red block", "go to the red block", None),
+    ("can you turn to face the blue block", "face the blue block", None),
+    ("Kick the red block Over.", "knock over the red block", "kick"),
+    ("face the red block while running?", "face the red block", "running"),
+])
+def test_split_ignores_politeness_case_and_punctuation(command, task, skill):
+    assert split_command(command) == (task, skill)
