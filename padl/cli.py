@@ -229,19 +229,17 @@ def _cmd_train(args: argparse.Namespace) -> None:
     from padl.embedding.space import default_checkpoint_dir
     from padl.motion.dataset import load_dataset
     from padl.motion.library import MotionLibrary
-    from padl.rl.trainer import TrainConfig, make_env, preset_config, train_skill
+    from padl.rl.trainer import make_env, preset_config, train_config_from_saved, train_skill
 
     out = Path(args.out)
     if args.init and args.resume:
         raise PadlError("--init starts a new run; it cannot be combined with --resume")
-    init = read_checkpoint(Path(args.init))[1] if args.init else None
-    if init is not None and "policy" not in init:
+    init_config, init, _ = read_checkpoint(Path(args.init)) if args.init else (None, None, None)
+    if init is not None and ("policy" not in init or "train" not in init_config):
         raise PadlError(f"{args.init}: not a policy run")
     if args.resume:
-        from padl.config import config_from_dict
-
         saved, _, _ = read_checkpoint(out)
-        cfg = config_from_dict(TrainConfig, saved["train"])
+        cfg = train_config_from_saved(saved["train"])
         if cfg.task != args.task:
             raise PadlError(f"{out} is a {cfg.task} run, not {args.task}")
         cfg.samples = args.samples
@@ -251,6 +249,11 @@ def _cmd_train(args: argparse.Namespace) -> None:
         cfg = preset_config(args.preset, task=args.task, num_envs=args.num_envs, samples=args.samples,
                             seed=args.seed)
         cfg = apply_overrides(cfg, args.set)
+        if init is not None:  # the copied networks only act like the source under its action mapping
+            source = train_config_from_saved(init_config["train"]).env.action_offset
+            if source != cfg.env.action_offset:
+                raise PadlError(f"{args.init} was trained with env.action_offset={source}; "
+                                f"add --set env.action_offset={source}")
     torch.set_num_threads(1)
     latents = read_checkpoint(Path(args.embedding) if args.embedding else default_checkpoint_dir())[1]["clip_latents"]
     library = MotionLibrary(load_dataset(Path(args.dataset) if args.dataset else None))

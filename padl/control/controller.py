@@ -17,8 +17,8 @@ from pathlib import Path
 import torch
 from torch import Tensor
 
+from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.character.rotations import slerp
-from padl.config import config_from_dict
 from padl.control.parser import CommandParser, check_command
 from padl.embedding.checkpoint import read_checkpoint
 from padl.env.actions import action_to_pd_targets, make_action_mapping
@@ -43,12 +43,12 @@ class TaskPolicy:
 
     @classmethod
     def from_run(cls, run_dir: Path) -> "TaskPolicy":
-        from padl.rl.trainer import TrainConfig
+        from padl.rl.trainer import train_config_from_saved
 
         config, tensors, _ = read_checkpoint(run_dir)
         if "train" not in config or "policy" not in tensors:
             raise PadlError(f"{run_dir}: not a policy run")
-        cfg = config_from_dict(TrainConfig, config["train"])
+        cfg = train_config_from_saved(config["train"])
         obs_dim = tensors["obs_norm"]["mean"].numel()
         action_dim = tensors["policy"]["log_std"].numel()
         policy = GaussianPolicy(obs_dim, action_dim, cfg.network)
@@ -164,7 +164,19 @@ class Controller:
 
     @torch.no_grad()
     def step(self) -> ControlStep:
+        """One control step; an environment the physics engine restarted stands up again at
+        its position (MuJoCo's restart would otherwise leave it at the origin)."""
         task, obj, skill, actions = self.first_action()
         targets = action_to_pd_targets(actions, self._mappings[task])
+        before = self.sim.get_state()
         self.sim.step(targets)
-        return ControlStep(task, obj, skill, actions, targets, self.sim.get_state())
+        state = self.sim.get_state()
+        if state.unstable is not None and state.unstable.any():
+            ids = state.unstable.nonzero()[:, 0]
+            qpos = torch.as_tensor(default_qpos(), dtype=torch.float64).repeat(len(ids), 1)
+            qpos[:, :2] = before.root_pos[ids, :2].double()
+            self.sim.reset(ids, qpos, torch.zeros(len(ids), QPOS_SIZE - 1, dtype=torch.float64),
+                           torch.cat((before.object_pos[ids], before.object_quat[ids]), dim=-1).double(),
+                           torch.zeros(len(ids), self.sim.num_objects, 6, dtype=torch.float64))
+            state = self.sim.get_state()
+        return ControlStep(task, obj, skill, actions, targets, state)

@@ -107,13 +107,17 @@ class SkillEnv:
 
     def tracking_reward(self, state: SimState, clips: Tensor, steps: Tensor) -> Tensor:
         """(N,) exp(-track_scale * sum (q - q_ref)^2) over the hinges, q_ref the clip's pose at
-        the episode's phase (looping clips wrap); 0 for episodes not started from the clip."""
+        the episode's phase (looping clips wrap); 0 for episodes not started from the clip and,
+        for clips that do not loop, once the phase is past the clip's end (no pose to track)."""
         lib = self.library
         t = self.ref_start + steps.double() * self.sim.control_dt
-        t = torch.where(lib.loop[clips], torch.remainder(t, lib.duration[clips].clamp(min=1e-6)), t)
+        duration = lib.duration[clips]
+        loop = lib.loop[clips]
+        t = torch.where(loop, torch.remainder(t, duration.clamp(min=1e-6)), t)
         ref = lib.state(clips, t).qpos[:, 7:].float()
         err = (state.dof_pos - ref).square().sum(dim=-1)
-        return torch.exp(-self.config.track_scale * err) * self.tracked.float()
+        active = self.tracked & (loop | (t <= duration))
+        return torch.exp(-self.config.track_scale * err) * active.float()
 
     def _policy_obs(self, char_obs: Tensor, state: SimState) -> Tensor:
         return torch.cat((char_obs, self.task.goal_features(state), self.clip_latents[self.clips]), dim=-1)

@@ -6,14 +6,13 @@ from pathlib import Path
 
 import torch
 
-from padl.config import config_from_dict
 from padl.embedding.checkpoint import read_checkpoint
 from padl.embedding.space import default_checkpoint_dir
 from padl.errors import PadlError
 from padl.motion.dataset import load_dataset
 from padl.motion.library import MotionLibrary
 from padl.rl.discriminator import skill_reward
-from padl.rl.trainer import SkillTrainer, TrainConfig, make_env
+from padl.rl.trainer import SkillTrainer, make_env, train_config_from_saved
 
 
 @torch.no_grad()
@@ -25,7 +24,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
     config, tensors, _ = read_checkpoint(checkpoint)
     if "train" not in config:
         raise PadlError(f"{checkpoint}: not a policy checkpoint")
-    cfg = config_from_dict(TrainConfig, config["train"])
+    cfg = train_config_from_saved(config["train"])
     latents = read_checkpoint(embedding or default_checkpoint_dir())[1]["clip_latents"]
     library = MotionLibrary(load_dataset(dataset))
     n = min(episodes, 32)
@@ -51,7 +50,8 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
             reached |= step.success
             for i in (step.terminated | step.truncated).nonzero()[:, 0].tolist():
                 if len(done_returns) < episodes:
-                    fell = bool(step.fell[i])
+                    # a physics restart is no success either
+                    fell = bool(step.fell[i]) or bool(step.unstable is not None and step.unstable[i])
                     done_returns.append(float(returns[i]))
                     done_lengths.append(float(lengths[i]) * sim.control_dt)
                     falls.append(fell)

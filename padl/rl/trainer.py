@@ -80,6 +80,7 @@ class SkillTrainer:
         # facing uses a constant 1; location and strike adapt lambda towards their reward target
         self.task_weight = cfg.ppo.task_weight_init if env.task.reward_target is not None else 1.0
         env.compute_tracking = cfg.ppo.track_weight > 0
+        self.last_track_weight = 0.0
         self.obs = env.reset()
         self.episode_len = torch.zeros(env.num_envs)
         self.finished_lengths: list[float] = []
@@ -89,7 +90,7 @@ class SkillTrainer:
         env, h = self.env, self.cfg.ppo.horizon
         buf: dict[str, list[Tensor]] = {k: [] for k in
                                         ("obs", "actions", "logp", "values", "next_values", "s", "s2", "z", "clips", "done",
-                                         "task_reward", "track_reward")}
+                                         "task_reward", "track_reward", "unstable")}
         restarts = 0
         for _ in range(h):
             self.obs_norm.update(self.obs)
@@ -111,8 +112,9 @@ class SkillTrainer:
             buf["task_reward"].append(step.task_reward)
             buf["track_reward"].append(step.track_reward if step.track_reward is not None
                                        else torch.zeros_like(step.task_reward))
-            if step.unstable is not None:
-                restarts += int(step.unstable.sum())
+            unstable = step.unstable if step.unstable is not None else torch.zeros_like(step.terminated)
+            buf["unstable"].append(unstable)
+            restarts += int(unstable.sum())
             self.episode_len += 1
             ended = step.terminated | step.truncated
             self.finished_lengths = (self.finished_lengths + self.episode_len[ended].tolist())[-1000:]
@@ -123,7 +125,10 @@ class SkillTrainer:
         s, s2, z = flat(out["s"]), flat(out["s2"]), flat(out["z"])
         self.disc_norm.update(s)
         r_skill = skill_reward(self.disc(self.disc_norm(s), self.disc_norm(s2), z)).view(h, -1)
-        reward = r_skill + self.task_weight * out["task_reward"] + self.track_weight() * out["track_reward"]
+        # a step the physics engine restarted describes MuJoCo's default state, not the policy's motion
+        ok = (~out["unstable"]).float()
+        self.last_track_weight = self.track_weight()
+        reward = (r_skill + self.task_weight * out["task_reward"] + self.last_track_weight * out["track_reward"]) * ok
         adv, ret = compute_gae(reward, out["values"], out["done"].float(), out["next_values"],
                                self.cfg.ppo.gamma, self.cfg.ppo.lam)
         self.samples += h * env.num_envs
@@ -194,6 +199,7 @@ class SkillTrainer:
             "env_clips": self.env.clips.clone(), "env_steps": self.env.steps.clone(),
             "env_char_obs": self.env._char_obs.clone(), "obs": self.obs.clone(),
             "env_ref_start": self.env.ref_start.clone(), "env_tracked": self.env.tracked.clone(),
+            **({"task_target": self.env.task.target.clone()} if hasattr(self.env.task, "target") else {}),
             "episode_len": self.episode_len.clone(), "finished_lengths": torch.tensor(self.finished_lengths[-1000:]),
         }
 
@@ -243,6 +249,8 @@ class SkillTrainer:
         self.env.clips.copy_(tensors["env_clips"])
         self.env.steps.copy_(tensors["env_steps"])
         self.env._char_obs = tensors["env_char_obs"].clone()
+        if "task_target" in tensors:  # the facing task's per-episode direction
+            self.env.task.target.copy_(tensors["task_target"])
         if "env_ref_start" in tensors:  # runs saved before the tracking reward existed lack these
             self.env.ref_start.copy_(tensors["env_ref_start"])
             self.env.tracked.copy_(tensors["env_tracked"])
@@ -252,6 +260,20 @@ class SkillTrainer:
 
     def save(self, out: Path, metrics: dict) -> None:
         write_checkpoint(out, {"train": config_to_dict(self.cfg)}, self.state_tensors(), metrics)
+
+
+def train_config_from_saved(saved: dict) -> TrainConfig:
+    """The TrainConfig of a saved run. Runs saved before the environment switches existed were
+    trained under the paper rules, so their missing switch keys take those, not today's defaults."""
+    from padl.config import config_from_dict
+
+    saved = dict(saved)
+    env = dict(saved.get("env", {}))
+    if "action_offset" not in env:
+        paper = config_to_dict(paper_env_config())
+        env = {**{k: paper[k] for k in ("fall_contact_height", "clip_fall_height", "action_offset")}, **env}
+    saved["env"] = env
+    return config_from_dict(TrainConfig, saved)
 
 
 def preset_config(preset: str, **kwargs) -> TrainConfig:
@@ -313,7 +335,7 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
                "task_reward": round(batch["task_reward"].mean().item(), 4), "task_weight": round(trainer.task_weight, 4),
                "episode_steps": round(sum(lengths) / len(lengths), 2) if lengths else None,
                "physics_restarts": batch["physics_restarts"],
-               "track_reward": round(batch["track_reward"].mean().item(), 4), "track_weight": round(trainer.track_weight(), 4),
+               "track_reward": round(batch["track_reward"].mean().item(), 4), "track_weight": round(trainer.last_track_weight, 4),
                **{k: round(v, 5) for k, v in stats.items()}}
         history.append(row)
         for key, value in row.items():

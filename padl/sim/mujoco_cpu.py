@@ -14,10 +14,11 @@ Contacts: the model's contact sensors, evaluated by MuJoCo at the start of the
 last substep (for a freshly reset environment: at its reset state).
 
 Instability: when MuJoCo meets a NaN or huge acceleration it restarts that
-environment from the model's default state and sets its clock back to 0. Reset
-environments start their clock at `_RESET_TIME` > 0, so a step whose clock went
-backwards is reported in `SimState.unstable` (the environment layer ends those
-episodes).
+environment from the model's default state and sets its clock back to 0 (and a
+rollout that stops on another warning repeats its last state). Reset
+environments start their clock at `_RESET_TIME` > 0, so a step whose clock did
+not advance by exactly one control step is reported in `SimState.unstable`
+(the environment layer ends those episodes).
 """
 
 from __future__ import annotations
@@ -134,7 +135,10 @@ class MujocoCpuSimulator(Simulator):
                 self._models[share], self._thread_datas[i], self._state[share], self._ctrl[share],
                 nstep=nstep, skip_checks=True, state=self._out_state[share], sensordata=self._out_sensors[share],
             )
-            restarted = self._out_state[share, -1, 0] < self._state[share, 0]  # the clock went back to 0
+            # a restart sets the clock back to 0; a rollout that stopped early on another warning
+            # leaves it short: either way the step did not advance by one control step
+            advanced = self._out_state[share, -1, 0] - self._state[share, 0]
+            restarted = np.abs(advanced - self.control_dt) > 0.5 * self.model.opt.timestep
             self._state[share] = self._out_state[share, -1]
             if read_out:
                 self._unstable[share] = restarted
@@ -235,6 +239,7 @@ class MujocoCpuSimulator(Simulator):
 
     def restore_physics_state(self, saved: np.ndarray, read_out: bool = True) -> None:
         self._state[:] = saved
+        self._unstable[:] = False
         if read_out:  # body poses, features and contact flags of the restored states
             self._evaluate_contacts(np.arange(self.num_envs))
             self._update_poses(slice(None), self._reset_kinematics)

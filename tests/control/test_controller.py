@@ -110,3 +110,21 @@ def test_bad_scripts_are_refused_in_one_line(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(PadlError, match=message):
         load_script(path)
+
+
+def test_controller_stands_a_restarted_character_up_where_it_was(controller_parts):
+    from padl.character.layout import QPOS_SIZE, default_qpos
+
+    policies, parser, space = controller_parts
+    scene = SceneConfig(blocks=ring_layout(OBJECTS, radius=3.0))
+    with make_simulator(SimConfig(num_envs=1, threads=1), scene) as sim:
+        qpos = torch.as_tensor(default_qpos())[None].clone()
+        qpos[0, :2] = torch.tensor([1.5, -0.5], dtype=torch.float64)
+        qvel = torch.zeros(1, QPOS_SIZE - 1, dtype=torch.float64)
+        qvel[0, 20] = 1e11  # MuJoCo restarts this simulation in the next step
+        sim.reset(torch.tensor([0]), qpos, qvel)
+        ctl = Controller(sim, policies, parser, space)
+        ctl.set_commands("go to the red block", "walk")
+        state = ctl.step().state
+        assert torch.allclose(state.root_pos[0, :2], torch.tensor([1.5, -0.5]), atol=1e-5)
+        assert abs(state.root_pos[0, 2].item() - default_qpos()[2]) < 1e-5 and not state.unstable.any()

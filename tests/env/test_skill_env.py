@@ -82,3 +82,17 @@ def test_tracking_reward_compares_the_pose_with_the_clip_at_the_episode_phase():
         assert (later[[0, 2, 3]] < 0.999).all()
         env.tracked[2] = False  # an episode that started standing has no reference
         assert env.tracking_reward(state, env.clips, env.steps)[2] == 0
+
+
+def test_tracking_stops_at_the_end_of_a_clip_that_does_not_loop():
+    library = MotionLibrary(load_dataset())
+    kick = library.index("kick")
+    assert not library.loop[kick]
+    with make_simulator(SimConfig(num_envs=1)) as sim:
+        env = SkillEnv(sim, library, _latents(), SkillEnvConfig(rsi_prob=1.0))
+        env.reset()
+        env.clips[0], env.ref_start[0], env.tracked[0] = kick, 0.0, True
+        state = sim.get_state()
+        end = int(library.duration[kick] / sim.control_dt)
+        assert env.tracking_reward(state, env.clips, torch.tensor([end - 1]))[0] > 0
+        assert env.tracking_reward(state, env.clips, torch.tensor([end + 2]))[0] == 0

@@ -35,8 +35,8 @@ def test_tracking_reward_is_weighted_and_anneals(tmp_path):
         env = SkillEnv(sim, MotionLibrary(load_dataset()), latents, cfg.env, torch.Generator().manual_seed(0))
         history = train_skill(env, cfg, tmp_path / "run", progress=False)["history"]
     assert history[0]["track_reward"] > 0.05  # episodes start on their clip (then a random policy drifts)
-    # the weight after 32, 64, 96 samples: 0.6 * (1 - samples / 64), floored at 0
-    assert [r["track_weight"] for r in history] == [0.3, 0.0, 0.0]
+    # the weight each rollout used, at 0, 32 and 64 samples: 0.6 * (1 - samples / 64), floored at 0
+    assert [r["track_weight"] for r in history] == [0.6, 0.3, 0.0]
 
 
 def test_discriminator_reward_rises_on_the_reference_motion():
@@ -147,3 +147,17 @@ def test_warm_start_a_task_policy_from_the_skill_policy(tmp_path):
         assert torch.allclose(a, b, atol=1e-5)
         metrics = train_skill(env, cfg, tmp_path / "strike", progress=False, init=skill)
     assert metrics["samples"] == 32
+
+
+def test_runs_saved_before_the_switches_load_with_the_rules_they_were_trained_under():
+    from padl.config import config_to_dict
+    from padl.env.skill_env import paper_env_config
+    from padl.rl.trainer import train_config_from_saved
+
+    saved = config_to_dict(TrainConfig(task="facing"))
+    for key in ("fall_contact_height", "clip_fall_height", "action_offset"):
+        del saved["env"][key]
+    old = train_config_from_saved(saved)
+    assert old.task == "facing" and old.env == paper_env_config()
+    new = train_config_from_saved(config_to_dict(TrainConfig()))
+    assert new.env == SkillEnvConfig()
