@@ -161,3 +161,16 @@ def test_runs_saved_before_the_switches_load_with_the_rules_they_were_trained_un
     assert old.task == "facing" and old.env == paper_env_config()
     new = train_config_from_saved(config_to_dict(TrainConfig()))
     assert new.env == SkillEnvConfig()
+
+
+def test_init_refuses_a_source_with_another_action_offset(tmp_path, capsys):
+    from padl.cli import main
+
+    base = ["--num-envs", "4", "--set", "ppo.horizon=8", "--json"]
+    assert main(["train", "--task", "skill", "--out", str(tmp_path / "a"), "--samples", "32", *base]) == 0
+    assert main(["train", "--task", "strike", "--out", str(tmp_path / "b"), "--samples", "32",
+                 "--init", str(tmp_path / "a"), *base]) == 0
+    assert main(["train", "--task", "strike", "--out", str(tmp_path / "c"), "--samples", "32", "--init",
+                 str(tmp_path / "a"), "--set", "env.action_offset=mid_range", *base]) == 2
+    assert "env.action_offset=default_pose" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()
