@@ -19,17 +19,18 @@ from torch import Tensor
 
 from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.character.rotations import slerp
-from padl.control.parser import CommandParser, check_command
+from padl.cache import BoundedDict
+from padl.control.parser import TASKS, CommandParser, check_command
 from padl.embedding.checkpoint import read_checkpoint
 from padl.env.actions import action_to_pd_targets, make_action_mapping
 from padl.env.observations import observation_indices, observation_size, observe_state
-from padl.env.tasks.tasks import FacingTask, make_task
+from padl.env.tasks.tasks import FacingTask, SkillTask, make_task
 from padl.errors import PadlError
 from padl.rl.networks import GaussianPolicy
 from padl.rl.normalizer import RunningNormalizer
 from padl.sim.base import Simulator, SimState
 
-CONTROL_TASKS = ("facing", "location", "strike")
+CONTROL_TASKS = TASKS  # the parser's choices are the policies the controller can drive
 
 
 @dataclass
@@ -70,12 +71,20 @@ def object_view(state: SimState, k: int) -> SimState:
         object_lin_vel=state.object_lin_vel[:, k : k + 1], object_ang_vel=state.object_ang_vel[:, k : k + 1])
 
 
-def task_goal(task: str, state: SimState, k: int) -> Tensor:
-    """Goal features of `task` towards object k (N, goal_dim); facing: the direction to the object."""
+def task_towards(task: str, state: SimState, k: int) -> tuple[SkillTask, SimState]:
+    """The training task `task` aimed at object k, and the one-object view of `state` it reads:
+    its `goal_features` and `success` are then the policy's goal and the issue's success test
+    (facing: the direction to the object)."""
     view = object_view(state, k)
     goal = make_task(task, state.root_pos.shape[0])
     if isinstance(goal, FacingTask):
         goal.target = torch.nn.functional.normalize(view.object_pos[:, 0, :2] - state.root_pos[:, :2], dim=-1)
+    return goal, view
+
+
+def task_goal(task: str, state: SimState, k: int) -> Tensor:
+    """Goal features of `task` towards object k (N, goal_dim)."""
+    goal, view = task_towards(task, state, k)
     return goal.goal_features(view)
 
 
@@ -106,7 +115,7 @@ class Controller:
                 raise PadlError(f"the {task} policy takes {p.obs_norm.mean.numel()} inputs, not {want}: "
                                 f"was it trained with this skill embedding ({skill_space.dim}-D)?")
         self._mappings = {t: make_action_mapping(layout, p.action_offset) for t, p in policies.items()}
-        self._latents: dict[str, Tensor] = {}
+        self._latents: BoundedDict[str, Tensor] = BoundedDict(1024)  # a live session sees endless new commands
         self.task_command: str | None = None
         self.skill_command: str | None = None
         self.blend: tuple[str, float] | None = None
@@ -134,8 +143,6 @@ class Controller:
 
     def skill_latent(self, command: str) -> Tensor:
         if command not in self._latents:
-            if len(self._latents) >= 1024:  # bounded: a live session sees endless new commands
-                self._latents.pop(next(iter(self._latents)))
             self._latents[command] = self.space.encode_text([command])[0].float()
         return self._latents[command]
 
@@ -153,10 +160,10 @@ class Controller:
         return parsed.task, parsed.object, skill, z
 
     @torch.no_grad()
-    def first_action(self) -> tuple[str, str, str, Tensor]:
-        """Task, object, skill and the chosen policy's action (N, 31) for the current state."""
+    def first_action(self, state: SimState | None = None) -> tuple[str, str, str, Tensor]:
+        """Task, object, skill and the chosen policy's action (N, 31) in `state` (default: now)."""
         task, obj, skill, z = self.current()
-        state = self.sim.get_state()
+        state = self.sim.get_state() if state is None else state
         k = self.sim.object_names.index(obj)
         n = state.root_pos.shape[0]
         obs = torch.cat((observe_state(state, self.obs_indices), task_goal(task, state, k), z.expand(n, -1)), dim=-1)
@@ -166,9 +173,9 @@ class Controller:
     def step(self) -> ControlStep:
         """One control step; an environment the physics engine restarted stands up again at
         its position (MuJoCo's restart would otherwise leave it at the origin)."""
-        task, obj, skill, actions = self.first_action()
-        targets = action_to_pd_targets(actions, self._mappings[task])
         before = self.sim.get_state()
+        task, obj, skill, actions = self.first_action(before)
+        targets = action_to_pd_targets(actions, self._mappings[task])
         self.sim.step(targets)
         state = self.sim.get_state()
         if state.unstable is not None and state.unstable.any():

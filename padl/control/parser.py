@@ -24,6 +24,7 @@ from pathlib import Path
 
 import torch
 
+from padl.cache import BoundedDict
 from padl.control.colours import colour_table, find_colour, ground_colour
 from padl.errors import PadlError
 
@@ -78,13 +79,12 @@ class ParserBackend:
 
 
 # --- splitting a combined sentence -------------------------------------------------------
-# verbs that only say "go" (no manner of moving) or only say "knock over"
+# verbs that only say "go" (no manner of moving); manners of striking, longest first
 _GENERIC_GO = {"go", "move", "head", "get", "come", "travel", "navigate", "proceed", "return", "make", "find"}
-_GENERIC_STRIKE = {"hit", "strike", "knock", "topple", "destroy", "smash", "attack", "push", "tip", "bring",
-                   "take", "flatten", "demolish", "wreck", "break", "overturn", "tumble", "level", "fell", "bowl"}
 _MANNER_STRIKE = {"kick", "punch", "slash", "bash", "slam", "stab", "chop", "hack", "headbutt", "shove", "ram",
                   "charge", "tackle", "elbow", "swipe", "cut", "whack", "smack", "body slam", "shoulder charge",
                   "shield bash", "shield charge"}
+_MANNER_STRIKE_LONGEST_FIRST = sorted(_MANNER_STRIKE, key=len, reverse=True)
 _PLAIN_TURN = {"turn", "rotate", "try", "want", "need", "have", "going", "move"}
 _TASK_VERBS = {"face", "look", "watch", "turn", "stare", "gaze", "orient", "rotate", "point", "knock", "topple",
                "hit", "strike", "destroy", "go", "approach", "reach", "head", "attack", "smash", "push", "tip"}
@@ -129,7 +129,7 @@ def split_command(command: str) -> tuple[str, str | None]:
             return text, None  # "look at the red block", "head to the red block"
         return (text, None) if generic else (task, verb)
     lowered = text.lower()
-    for verb in sorted(_MANNER_STRIKE, key=len, reverse=True):
+    for verb in _MANNER_STRIKE_LONGEST_FIRST:
         if lowered.startswith(verb + " "):
             rest = re.sub(r"^(?:over|down|at|into)\s+", "", text[len(verb) + 1:], flags=re.IGNORECASE)
             rest = re.sub(r"\s+(?:over|down)$", "", rest, flags=re.IGNORECASE)
@@ -165,8 +165,9 @@ class MiniLMBackend(ParserBackend):
 
         self.encoder = encoder or make_text_encoder("minilm")
         self.temperature = temperature
-        self._examples = [(t, e) for t in TASKS for e in TASK_EXAMPLES[t]]
-        self._example_emb = self._embed([e for _, e in self._examples])
+        examples = [(t, e) for t in TASKS for e in TASK_EXAMPLES[t]]
+        self._example_emb = self._embed([e for _, e in examples])
+        self._example_rows = [[i for i, (t, _) in enumerate(examples) if t == task] for task in TASKS]
         from padl.control.knowledge import THING_COLOURS
 
         self._things = list(THING_COLOURS)
@@ -190,7 +191,7 @@ class MiniLMBackend(ParserBackend):
 
     def task_scores(self, task_command: str) -> dict[str, float]:
         sims = (self._embed([self.task_query(task_command)]) @ self._example_emb.T)[0]
-        best = torch.stack([sims[[i for i, (t, _) in enumerate(self._examples) if t == task]].max() for task in TASKS])
+        best = torch.stack([sims[rows].max() for rows in self._example_rows])
         return self._softmax(list(TASKS), best)
 
     def object_scores(self, task_command: str, objects: list[str]) -> dict[str, float]:
@@ -284,7 +285,7 @@ class CommandParser:
             raise PadlError("two objects share a colour")
         self.objects = list(objects)
         self.backend = backend or MiniLMBackend()
-        self._cache: dict[str, ParsedCommand] = {}
+        self._cache: BoundedDict[str, ParsedCommand] = BoundedDict(MAX_CACHED_COMMANDS)
 
     def prefetch(self, command: str, encoder, extra: list[str]) -> None:
         """Embed what parsing `command` needs together with `extra` texts in one encoder call,
@@ -301,8 +302,6 @@ class CommandParser:
             task_command, skill = split_command(command)
             tasks = self.backend.task_scores(task_command)
             objs = self.backend.object_scores(task_command, self.objects)
-            if len(self._cache) >= MAX_CACHED_COMMANDS:  # a long session must not grow without bound
-                self._cache.pop(next(iter(self._cache)))
             self._cache[command] = ParsedCommand(command, max(tasks, key=tasks.get), max(objs, key=objs.get), skill,
                                                  tasks, objs)
         return self._cache[command]

@@ -16,6 +16,8 @@ from pathlib import Path
 import torch
 from torch import Tensor
 
+from padl.cache import BoundedDict
+
 from padl.errors import PadlError
 
 DEFAULT_TEXT_ENCODER = "minilm"
@@ -30,8 +32,7 @@ class TextEncoder:
     def __init__(self, name: str, batch_size: int = 64):
         self.name = name
         self.batch_size = batch_size
-        self._cache: dict[str, Tensor] = {}
-        self.max_cached = 100_000
+        self._cache: BoundedDict[str, Tensor] = BoundedDict(100_000)  # a live session sees endless new texts
 
     def encode(self, texts: list[str]) -> Tensor:
         """(N,) strings -> (N, D) float32 embeddings."""
@@ -42,10 +43,7 @@ class TextEncoder:
             with torch.inference_mode():
                 out = self._encode_batch(chunk).float().cpu()
             for text, row in zip(chunk, out):
-                rows[text] = row.clone()
-                if len(self._cache) >= self.max_cached:  # bounded: a live session sees endless new texts
-                    self._cache.pop(next(iter(self._cache)))
-                self._cache[text] = rows[text]
+                rows[text] = self._cache[text] = row.clone()
         if not texts:
             return torch.zeros(0, self.dim)
         return torch.stack([rows[t] for t in texts])
