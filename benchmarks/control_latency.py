@@ -25,17 +25,12 @@ from pathlib import Path
 
 import torch
 
-from padl.character.layout import QPOS_SIZE, default_qpos
-from padl.control.controller import Controller
-from padl.control.parser import CommandParser, make_backend
-from padl.control.play import OBJECTS, load_policies
+from padl.control.play import make_controller
 from padl.embedding.checkpoint import read_checkpoint
-from padl.embedding.space import SkillSpace, default_checkpoint_dir
+from padl.embedding.space import default_checkpoint_dir
 from padl.motion.dataset import load_dataset
 from padl.motion.library import MotionLibrary
 from padl.rl.trainer import SkillTrainer, make_env, preset_config
-from padl.sim import SceneConfig, SimConfig, make_simulator
-from padl.sim.scene import ring_layout
 
 TASKS = ["go to the {} block", "knock over the {} block", "face the {} block", "walk up to the {} pillar",
          "topple the {} tower", "look at the {} box"]
@@ -78,13 +73,8 @@ def main() -> None:
     torch.set_num_threads(1)
     tmp = tempfile.TemporaryDirectory()
     policies_root = args.policies or untrained_policies(Path(tmp.name))
-    policies = load_policies(policies_root)
-    space = SkillSpace.load()
-    parser = CommandParser(list(OBJECTS), make_backend("minilm", space.text_encoder))
-    scene = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0))
-    with make_simulator(SimConfig(num_envs=1, threads=1), scene) as sim:
-        sim.reset(torch.tensor([0]), torch.as_tensor(default_qpos())[None], torch.zeros(1, QPOS_SIZE - 1))
-        ctl = Controller(sim, policies, parser, space)
+    ctl = make_controller(policies_root)
+    with ctl.sim as sim:
         ctl.set_commands("go to the red block", "walk")
         ctl.step()  # warm-up
         latencies = []

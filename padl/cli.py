@@ -284,22 +284,22 @@ def _cmd_eval_task(args: argparse.Namespace) -> None:
 
 
 def _cmd_command_parse(args: argparse.Namespace) -> None:
-    from padl.control.parser import CommandParser, check_command, make_backend
+    from padl.control.parser import CommandParser, make_backend
 
     objects = [o.strip().lower() for o in args.objects.split(",") if o.strip()]
     parser = CommandParser(objects, make_backend(args.backend))
     for raw in sys.stdin.buffer:  # bytes: one undecodable line must not stop the others
         line = raw.decode("utf-8", errors="replace").rstrip("\n").rstrip("\r")
         try:
-            check_command(line)
-            result = parser.parse(line).to_json()
+            result = parser.parse(line).to_json()  # checks the line first
         except PadlError as exc:
             result = {"command": line, "error": str(exc)}
         if args.json:
             print(json.dumps(result), flush=True)
+        elif "error" in result:
+            print(f"{line!r}: error: {result['error']}", flush=True)
         else:
-            print(result.get("error") and f"{line!r}: error: {result['error']}"
-                  or f"{line!r}: task={result['task']} object={result['object']} skill={result['skill']}", flush=True)
+            print(f"{line!r}: task={result['task']} object={result['object']} skill={result['skill']}", flush=True)
 
 
 def _cmd_play(args: argparse.Namespace) -> None:

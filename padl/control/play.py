@@ -18,17 +18,14 @@ import yaml
 from tqdm import tqdm
 
 from padl.character.layout import QPOS_SIZE, default_qpos
-from padl.control.controller import CONTROL_TASKS, Controller, TaskPolicy
+from padl.control.controller import CONTROL_TASKS, Controller, TaskPolicy, task_towards
 from padl.control.parser import CommandParser, check_command, make_backend
-from padl.env.tasks.rewards import STRIKE_TIPPED, compute_block_up
 from padl.errors import PadlError
-from padl.sim import SceneConfig, SimConfig, make_simulator
+from padl.sim import SceneConfig, SimConfig, Simulator, make_simulator
 from padl.sim.scene import ring_layout
 from padl.viz.render import RenderConfig, check_video_path, render_qpos, write_video
 
 OBJECTS = ("red", "green", "blue", "orange", "purple")
-FACING_SUCCESS_DEG = 15.0
-LOCATION_SUCCESS_M = 1.0
 
 
 def default_policies_dir() -> Path:
@@ -46,6 +43,31 @@ def load_policies(root: Path) -> dict[str, TaskPolicy]:
         if policy.task != task:
             raise PadlError(f"{root / task} holds a {policy.task} policy")
     return found
+
+
+def stand_at_origin(sim: Simulator) -> None:
+    """Put the (single) character back at the origin in its default standing pose."""
+    sim.reset(torch.tensor([0]), torch.as_tensor(default_qpos())[None], torch.zeros(1, QPOS_SIZE - 1))
+
+
+def make_controller(policies_dir: Path | None = None, backend: str = "minilm", embedding: Path | None = None,
+                    start_angle: float = 0.0) -> Controller:
+    """One character standing at the origin among the five blocks (a 3 m ring rotated by
+    `start_angle`), driven by the task policies in `policies_dir`; the caller closes
+    `controller.sim`. Parser and skill space share one MiniLM."""
+    from padl.embedding.space import SkillSpace
+
+    policies = load_policies(policies_dir or default_policies_dir())
+    space = SkillSpace.load(embedding)
+    parser = CommandParser(list(OBJECTS), make_backend(backend, space.text_encoder))
+    scene = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0, start_angle=start_angle))
+    sim = make_simulator(SimConfig(num_envs=1, threads=1), scene)
+    try:
+        stand_at_origin(sim)
+        return Controller(sim, policies, parser, space)
+    except BaseException:
+        sim.close()
+        raise
 
 
 @dataclass
@@ -91,28 +113,12 @@ def load_script(path: Path) -> list[ScriptEntry]:
     return entries
 
 
-def task_success(task: str, root_pos: torch.Tensor, root_quat: torch.Tensor, obj_pos: torch.Tensor,
-                 obj_quat: torch.Tensor) -> bool:
-    """The issue's success tests on one state: facing within 15 degrees of the object's
-    direction, location within 1 m (horizontal), strike = the block tipped."""
-    if task == "strike":
-        return bool(compute_block_up(obj_quat[None])[0] < STRIKE_TIPPED)
-    to_obj = obj_pos[:2] - root_pos[:2]
-    if task == "location":
-        return bool(to_obj.norm() < LOCATION_SUCCESS_M)
-    w, x, y, z = root_quat.tolist()
-    heading = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    diff = math.atan2(float(to_obj[1]), float(to_obj[0])) - heading
-    return abs(math.degrees(math.atan2(math.sin(diff), math.cos(diff)))) < FACING_SUCCESS_DEG
-
-
 def play(out: Path, seconds: float, seed: int = 0, task_command: str | None = None, skill_command: str | None = None,
          script: list[ScriptEntry] | None = None, policies_dir: Path | None = None, backend: str = "minilm",
          embedding: Path | None = None, render: RenderConfig | None = None, progress: bool = True) -> dict:
     """Simulate and render; returns {"task", "object", "skill", "success", "seconds"} for the
-    last task command (success: since that command took effect)."""
-    from padl.embedding.space import SkillSpace
-
+    last task command (success, the training tasks' test: facing within 15 degrees at the end,
+    location within 1 m at any time, strike = the block tipped, since that command took effect)."""
     if not (0 < seconds <= 600):
         raise PadlError("--seconds must be in (0, 600]")
     check_video_path(out)
@@ -124,17 +130,12 @@ def play(out: Path, seconds: float, seed: int = 0, task_command: str | None = No
             check_command(text)
     if not 0 <= seed < 2**63:
         raise PadlError("--seed must be in [0, 2^63)")
-    policies = load_policies(policies_dir or default_policies_dir())
-    space = SkillSpace.load(embedding)
-    parser = CommandParser(list(OBJECTS), make_backend(backend, space.text_encoder))
     torch.manual_seed(seed)
     angle = float(torch.empty(1).uniform_(-math.pi, math.pi, generator=torch.Generator().manual_seed(seed)))
-    scene = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0, start_angle=angle))
-    sim = make_simulator(SimConfig(num_envs=1, threads=1), scene)
+    controller = make_controller(policies_dir, backend, embedding, angle)
+    sim = controller.sim
     frames = []
     with sim:
-        sim.reset(torch.tensor([0]), torch.as_tensor(default_qpos())[None], torch.zeros(1, QPOS_SIZE - 1))
-        controller = Controller(sim, policies, parser, space)
         steps = max(1, round(seconds / sim.control_dt))
         pending, succeeded, current_task = list(script), False, None
         frames.append(sim.full_qpos(0))
@@ -147,8 +148,8 @@ def play(out: Path, seconds: float, seed: int = 0, task_command: str | None = No
                     succeeded = False  # success counts from the latest task command on
             step = controller.step()
             current_task = (step.task, step.object, step.skill)
-            st, k = step.state, sim.object_names.index(step.object)
-            ok = task_success(step.task, st.root_pos[0], st.root_quat[0], st.object_pos[0, k], st.object_quat[0, k])
+            goal, view = task_towards(step.task, step.state, sim.object_names.index(step.object))
+            ok = bool(goal.success(view)[0])
             succeeded = ok if step.task == "facing" else (succeeded or ok)  # facing: at the end
             frames.append(sim.full_qpos(0))
         count = write_video(render_qpos(sim.model, frames, render or RenderConfig()), out, 1.0 / sim.control_dt)

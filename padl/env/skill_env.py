@@ -68,8 +68,8 @@ class SkillStep:
     task_reward: Tensor  # (N,) r_task of the state the step reached
     success: Tensor  # (N,) bool: the task's success test on that state
     state: SimState  # before resets
-    unstable: Tensor | None = None  # (N,) bool: the physics engine restarted the environment
-    track_reward: Tensor | None = None  # (N,) DeepMimic-style pose tracking reward (0 without a reference)
+    unstable: Tensor  # (N,) bool: the physics engine restarted the environment
+    track_reward: Tensor  # (N,) DeepMimic-style pose tracking reward (0 when not computed or no reference)
 
 
 class SkillEnv:
@@ -158,7 +158,8 @@ class SkillEnv:
         terminated = fell | self.task.terminate(state) | unstable
         truncated = (self.steps >= self.max_steps) & ~terminated
         task_reward, success = self.task.reward(state), self.task.success(state)
-        track = self.tracking_reward(state, clips, self.steps) if self.compute_tracking else None
+        track = (self.tracking_reward(state, clips, self.steps) if self.compute_tracking
+                 else torch.zeros_like(task_reward))
         pre_reset = self._policy_obs(next_obs, state)
         done = terminated | truncated
         obs, char_obs = pre_reset, next_obs

@@ -51,7 +51,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
             for i in (step.terminated | step.truncated).nonzero()[:, 0].tolist():
                 if len(done_returns) < episodes:
                     # a physics restart is no success either
-                    fell = bool(step.fell[i]) or bool(step.unstable is not None and step.unstable[i])
+                    fell = bool(step.fell[i] | step.unstable[i])
                     done_returns.append(float(returns[i]))
                     done_lengths.append(float(lengths[i]) * sim.control_dt)
                     falls.append(fell)

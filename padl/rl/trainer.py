@@ -110,11 +110,9 @@ class SkillTrainer:
             buf["clips"].append(step.clips)
             buf["done"].append(step.terminated)  # truncations bootstrap from next_values
             buf["task_reward"].append(step.task_reward)
-            buf["track_reward"].append(step.track_reward if step.track_reward is not None
-                                       else torch.zeros_like(step.task_reward))
-            unstable = step.unstable if step.unstable is not None else torch.zeros_like(step.terminated)
-            buf["unstable"].append(unstable)
-            restarts += int(unstable.sum())
+            buf["track_reward"].append(step.track_reward)
+            buf["unstable"].append(step.unstable)
+            restarts += int(step.unstable.sum())
             self.episode_len += 1
             ended = step.terminated | step.truncated
             self.finished_lengths = (self.finished_lengths + self.episode_len[ended].tolist())[-1000:]

@@ -182,7 +182,7 @@ class MujocoCpuSimulator(Simulator):
 
     # --- resets and read-out ----------------------------------------------------
     def _reset_envs(self, env_ids, qpos, qvel, object_qpos, object_qvel) -> None:
-        m, q0, v0 = self.model, self._qpos_at, self._qvel_at
+        q0, v0 = self._qpos_at, self._qvel_at
         ids = env_ids.numpy()
         rows = np.repeat(self._template[None], len(ids), axis=0)
         rows[:, q0 : q0 + QPOS_SIZE] = qpos.detach().cpu().numpy()

@@ -18,13 +18,12 @@ import mujoco
 import numpy as np
 import torch
 
-from padl.character.layout import BODY_NAMES, QPOS_SIZE, default_qpos
-from padl.control.controller import Controller
-from padl.control.parser import MAX_COMMAND_CHARS, CommandParser, make_backend
-from padl.control.play import OBJECTS, default_policies_dir, load_policies
+from padl.character.layout import BODY_NAMES
+from padl.control.parser import MAX_COMMAND_CHARS
+from padl.control.play import OBJECTS, make_controller, stand_at_origin
 from padl.errors import PadlError
-from padl.sim import SceneConfig, SimConfig, make_simulator
-from padl.sim.scene import BLOCK_COLOURS, ring_layout
+from padl.sim.base import SimState
+from padl.sim.scene import BLOCK_COLOURS, block_body_name
 
 
 def _md_escape(text: str) -> str:
@@ -47,12 +46,11 @@ def _add_geom(scene, name: str, model: mujoco.MjModel, g: int) -> None:
     elif kind == mujoco.mjtGeom.mjGEOM_BOX:
         scene.add_box(name, color=colour, dimensions=tuple(2 * size), position=pos, wxyz=quat)
     elif kind in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
-        frame = scene.add_frame(name, show_axes=False, position=pos, wxyz=quat)
+        scene.add_frame(name, show_axes=False, position=pos, wxyz=quat)
         scene.add_cylinder(f"{name}/body", radius=float(size[0]), height=float(2 * size[1]), color=colour)
         if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
             for end, z in (("a", size[1]), ("b", -size[1])):
                 scene.add_icosphere(f"{name}/{end}", radius=float(size[0]), color=colour, position=(0.0, 0.0, float(z)))
-        del frame
 
 
 class WebViewer:
@@ -62,14 +60,8 @@ class WebViewer:
                  backend: str = "minilm", embedding: Path | None = None):
         import viser
 
-        from padl.embedding.space import SkillSpace
-
-        policies = load_policies(policies_dir or default_policies_dir())
-        self.space = SkillSpace.load(embedding)
-        self.parser = CommandParser(list(OBJECTS), make_backend(backend, self.space.text_encoder))
-        scene_cfg = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0))
-        self.sim = make_simulator(SimConfig(num_envs=1, threads=1), scene_cfg)
-        self.controller = Controller(self.sim, policies, self.parser, self.space)
+        self.controller = make_controller(policies_dir, backend, embedding)
+        self.sim, self.parser = self.controller.sim, self.controller.parser
         self._lock = threading.Lock()  # the simulation and the controller's commands
         self._edit_lock = threading.Lock()  # one text-box edit at a time, each applying the box's latest value
         self._stop = threading.Event()
@@ -77,7 +69,6 @@ class WebViewer:
         self.steps = 0
         self.busy_s = 0.0  # time spent simulating, driving and updating the scene (for benchmarks)
         self.status = "Type a task command (e.g. *knock over the blue block*) and a skill command."
-        self._reset_character()
 
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.port = self.server.get_port()
@@ -95,7 +86,7 @@ class WebViewer:
         self._block_nodes = []
         for colour in OBJECTS:
             node = scene.add_frame(f"/blocks/{colour}", show_axes=False)
-            g = model.geom(f"block_{colour}").id
+            g = model.geom(block_body_name(colour)).id
             scene.add_box(f"/blocks/{colour}/box", color=_rgb255(BLOCK_COLOURS[colour]),
                           dimensions=tuple(2 * model.geom_size[g]))
             self._block_nodes.append(node)
@@ -152,16 +143,13 @@ class WebViewer:
 
     def reset(self) -> None:
         with self._lock:
-            self._reset_character()
+            stand_at_origin(self.sim)
         self._update_nodes()  # drawn even while paused
 
     def _set_status(self, text: str) -> None:
         self.status = text
         if hasattr(self, "status_md"):
             self.status_md.content = text
-
-    def _reset_character(self) -> None:
-        self.sim.reset(torch.tensor([0]), torch.as_tensor(default_qpos())[None], torch.zeros(1, QPOS_SIZE - 1))
 
     # --- the simulation thread ----------------------------------------------------------------------
     def start(self) -> "WebViewer":
@@ -178,10 +166,11 @@ class WebViewer:
                     with self._lock:
                         if self.controller.task_command is None:
                             self.sim.step(torch.zeros(1, self.sim.layout.num_dofs))  # hold the default pose
+                            state = self.sim.get_state()
                         else:
-                            self.controller.step()
+                            state = self.controller.step().state
                         self.steps += 1
-                    self._update_nodes()
+                    self._update_nodes(state)
                 except Exception as exc:  # keep serving: show the problem and wait for a reset
                     self.paused = True
                     self._set_status(f"**error:** the simulation stopped ({_md_escape(str(exc))}); press Reset")
@@ -193,9 +182,10 @@ class WebViewer:
             else:
                 next_time = time.perf_counter()  # fell behind: do not try to catch up
 
-    def _update_nodes(self) -> None:
-        with self._lock:
-            state = self.sim.get_state()
+    def _update_nodes(self, state: SimState | None = None) -> None:
+        if state is None:
+            with self._lock:
+                state = self.sim.get_state()
         with self.server.atomic():
             for node, pos, quat in zip(self._body_nodes, state.body_pos[0].numpy(), state.body_quat[0].numpy()):
                 node.position, node.wxyz = tuple(pos.astype(float)), tuple(quat.astype(float))

@@ -1,7 +1,6 @@
 import math
 
 import mujoco
-import numpy as np
 import torch
 
 from padl.character import rotations as R

@@ -5,12 +5,7 @@ import torch
 
 from padl.control.controller import Controller, TaskPolicy, task_goal
 from padl.control.parser import CommandParser
-from padl.embedding.checkpoint import read_checkpoint
-from padl.embedding.space import SkillSpace, default_checkpoint_dir
-from padl.motion.dataset import load_dataset
-from padl.motion.library import MotionLibrary
-from padl.rl.networks import NetworkConfig
-from padl.rl.trainer import PPOConfig, SkillTrainer, TrainConfig, make_env
+from padl.embedding.space import SkillSpace
 from padl.sim import SceneConfig, SimConfig, make_simulator
 from padl.sim.scene import ring_layout
 

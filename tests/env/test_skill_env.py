@@ -1,6 +1,5 @@
 import torch
 
-from padl.embedding.space import SkillSpace
 from padl.env.skill_env import SkillEnv, SkillEnvConfig, paper_env_config
 from padl.motion.dataset import load_dataset
 from padl.motion.library import MotionLibrary

@@ -1,5 +1,3 @@
-import math
-
 import mujoco
 import numpy as np
 import torch
