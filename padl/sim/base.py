@@ -93,8 +93,8 @@ class Simulator(ABC):
         m = env_ids.numel()
         if m == 0:
             return
-        lo, hi = env_ids.aminmax()
-        if lo < 0 or hi >= self.num_envs:
+        ids = env_ids.numpy()  # numpy's min/max: cheaper than torch's right after the physics
+        if ids.min() < 0 or ids.max() >= self.num_envs:
             raise PadlError(f"env ids must lie in [0, {self.num_envs})")
         _check_shape("qpos", qpos, (m, QPOS_SIZE))
         _check_shape("qvel", qvel, (m, QPOS_SIZE - 1))

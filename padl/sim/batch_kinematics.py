@@ -1,11 +1,14 @@
 """Kinematics of many characters in one MuJoCo call, plus heading-frame features.
 
-The model holds `copies` characters. In each copy the free root is replaced by a
-*heading* body (slides x, y, z and a hinge about z: the character's position and
-yaw) carrying the pelvis on a ball joint (the remaining tilt). One
-`mj_kinematics` + `mj_sensorPos` then gives every body's world pose and, through
-frame sensors measured relative to the heading body or a joint's parent body,
-the heading-frame parts of the observation (see `padl.env.observations`).
+The model holds `copies` characters, each the character itself (free root and
+hinges, so a copy's qpos is the character's qpos verbatim) with sites at the
+key points. One `mj_kinematics` + `mj_sensorPos` gives every body's world pose
+and, through frame sensors, the pieces of the observation: the root's axes and
+the key points in world axes, and each joint's axes in its parent body's frame
+(heading-independent). A few numpy operations then rotate the world vectors
+into the heading frame (see `padl.env.observations`). Few numpy operations
+matter here: this runs right after the physics, when every interpreter call
+costs several times its usual time.
 """
 
 from __future__ import annotations
@@ -16,8 +19,7 @@ import numpy as np
 from padl.character.layout import BODY_NAMES, JOINT_GROUPS, KEY_POINTS, QPOS_SIZE, mjcf_path
 
 _NB = len(BODY_NAMES)
-_KIN_QPOS = QPOS_SIZE + 1  # x, y, z, yaw, tilt quaternion, hinges
-_UNLIMITED = mujoco.mjtLimited.mjLIMITED_FALSE
+_NK = len(KEY_POINTS)
 
 
 def _parents() -> dict[str, str]:
@@ -35,43 +37,26 @@ def build_batch_kinematics_model(copies: int) -> mujoco.MjModel:
     xbody, site = mujoco.mjtObj.mjOBJ_XBODY, mujoco.mjtObj.mjOBJ_SITE
     for i in range(copies):
         p = f"env{i}/"
-        heading = spec.worldbody.add_body(name=p + "heading")
-        for kind, axis in ((mujoco.mjtJoint.mjJNT_SLIDE, [1, 0, 0]), (mujoco.mjtJoint.mjJNT_SLIDE, [0, 1, 0]),
-                           (mujoco.mjtJoint.mjJNT_SLIDE, [0, 0, 1]), (mujoco.mjtJoint.mjJNT_HINGE, [0, 0, 1])):
-            heading.add_joint(type=kind, axis=axis, limited=_UNLIMITED)
-        heading.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.01], contype=0, conaffinity=0, mass=0.01)
         child = mujoco.MjSpec.from_string(xml)
         for element in list(child.actuators) + list(child.sensors):
             child.delete(element)
-        pelvis = child.body("pelvis")
-        pelvis.pos = [0, 0, 0]
-        child.delete(child.joint("root"))
-        pelvis.add_joint(type=mujoco.mjtJoint.mjJNT_BALL, name="tilt", limited=_UNLIMITED)
         for k, (body, offset) in enumerate(KEY_POINTS):
             child.body(body).add_site(name=f"key{k}", pos=list(offset))
-        heading.add_frame().attach_body(pelvis, p, "")
+        spec.worldbody.add_frame().attach_body(child.body("pelvis"), p, "")
 
-        def frame_axes(obj: str, ref: str) -> None:
+        def frame_axes(obj: str, ref: str | None) -> None:
             for sensor in (mujoco.mjtSensor.mjSENS_FRAMEXAXIS, mujoco.mjtSensor.mjSENS_FRAMEZAXIS):
-                spec.add_sensor(type=sensor, objtype=xbody, objname=p + obj, reftype=xbody, refname=p + ref)
+                if ref is None:
+                    spec.add_sensor(type=sensor, objtype=xbody, objname=p + obj)
+                else:
+                    spec.add_sensor(type=sensor, objtype=xbody, objname=p + obj, reftype=xbody, refname=p + ref)
 
-        frame_axes("pelvis", "heading")
+        frame_axes("pelvis", None)  # world axes
         for _, body, _ in JOINT_GROUPS:
             frame_axes(body, parents[body])
-        for k in range(len(KEY_POINTS)):
-            spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=site, objname=f"{p}key{k}",
-                            reftype=xbody, refname=p + "heading")
+        for k in range(_NK):  # world positions
+            spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=site, objname=f"{p}key{k}")
     return spec.compile()
-
-
-def heading_and_tilt(qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Split root quaternions (N,4) into yaw angles (N,) and tilt quaternions (N,4)
-    with root = Rz(yaw) * tilt."""
-    w, x, y, z = np.ascontiguousarray(qpos.T)
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    c, s = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
-    tilt = np.stack((c * w + s * z, c * x + s * y, c * y - s * x, c * z - s * w), axis=1)
-    return yaw, tilt
 
 
 class BatchKinematics:
@@ -80,9 +65,12 @@ class BatchKinematics:
     def __init__(self, copies: int):
         self.copies = copies
         self.model = build_batch_kinematics_model(copies)
+        if self.model.nq != copies * QPOS_SIZE:
+            raise RuntimeError("unexpected kinematics model layout")
         self.data = mujoco.MjData(self.model)
-        self.num_features = self.model.nsensordata // copies + 6
-        self._stride = _NB + 1  # per copy: heading body + 17 character bodies
+        self._nsens = self.model.nsensordata // copies  # 6 + 6 J + 3 K per copy
+        self.num_features = self._nsens + 6  # + root linear and angular velocity
+        self._joints = slice(6, self._nsens - 3 * _NK)
 
     def compute(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Character states qpos (N,38), qvel (N,37) -> body_pos (N,17,3), body_quat (N,17,4),
@@ -92,33 +80,31 @@ class BatchKinematics:
         n = len(qpos)
         pos, quat = np.empty((n, _NB, 3)), np.empty((n, _NB, 4))
         ang_world, feats = np.empty((n, 3)), np.empty((n, self.num_features))
-        m, d, b = self.model, self.data, self.copies
-        nsens = self.num_features - 6
+        m, d, b, ns = self.model, self.data, self.copies, self._nsens
+        joints = self._joints
         for start in range(0, n, b):
             stop = min(start + b, n)
             k = stop - start
-            q = qpos[start:stop]
-            yaw, tilt = heading_and_tilt(q[:, 3:7])
-            kq = d.qpos[: k * _KIN_QPOS].reshape(k, _KIN_QPOS)
-            kq[:, 0:3] = q[:, 0:3]
-            kq[:, 3] = yaw
-            kq[:, 4:8] = tilt
-            kq[:, 8:] = q[:, 7:]
+            q, v = qpos[start:stop], qvel[start:stop]
+            d.qpos[: k * QPOS_SIZE] = q.reshape(-1)
             mujoco.mj_kinematics(m, d)
             mujoco.mj_sensorPos(m, d)
-            bodies = slice(1, 1 + k * self._stride)
-            pos[start:stop] = d.xpos[bodies].reshape(k, self._stride, 3)[:, 1:]
-            quat[start:stop] = d.xquat[bodies].reshape(k, self._stride, 4)[:, 1:]
-            r = d.xmat[bodies].reshape(k, self._stride, 3, 3)[:, 1]
-            sens = d.sensordata[: k * nsens].reshape(k, nsens)
-            v = qvel[start:stop]
-            c, s = np.cos(yaw), np.sin(yaw)
-            ang = ang_world[start:stop] = np.einsum("nij,nj->ni", r, v[:, 3:6])  # body frame -> world
+            bodies = slice(1, 1 + k * _NB)
+            pos[start:stop] = d.xpos[bodies].reshape(k, _NB, 3)
+            quat[start:stop] = d.xquat[bodies].reshape(k, _NB, 4)
+            sens = d.sensordata[: k * ns].reshape(k, ns)
+            ang = ang_world[start:stop] = np.einsum("nij,nj->ni", d.xmat[1 : 1 + k * _NB : _NB].reshape(k, 3, 3), v[:, 3:6])
+            # world vectors: root x and z axes, linear and angular velocity, key points from the pelvis
+            world = np.concatenate((sens[:, :6], v[:, :3], ang, sens[:, joints.stop :]), axis=1).reshape(k, -1, 3)
+            world[:, 4:] -= q[:, None, 0:3]
+            # heading = the root x axis on the floor; rotate the vectors by -heading about z
+            fx, fy = world[:, 0:1, 0], world[:, 0:1, 1]
+            inv = 1.0 / np.sqrt(np.maximum(fx * fx + fy * fy, 1e-24))
+            c, s = fx * inv, fy * inv
+            local = np.stack((c * world[..., 0] + s * world[..., 1], c * world[..., 1] - s * world[..., 0],
+                              world[..., 2]), axis=-1).reshape(k, -1)
             f = feats[start:stop]
-            f[:, 0:6] = sens[:, 0:6]
-            for col, vec in ((6, v[:, 0:3]), (9, ang)):  # world -> heading frame: rotate by -yaw
-                f[:, col] = c * vec[:, 0] + s * vec[:, 1]
-                f[:, col + 1] = -s * vec[:, 0] + c * vec[:, 1]
-                f[:, col + 2] = vec[:, 2]
-            f[:, 12:] = sens[:, 6:]
+            f[:, :12] = local[:, :12]
+            f[:, 12 : 12 + joints.stop - joints.start] = sens[:, joints]
+            f[:, 12 + joints.stop - joints.start :] = local[:, 12:]
         return pos, quat, ang_world, feats

@@ -5,9 +5,9 @@ over a contiguous share of the environments) step their environments
 `substeps` times in C, reading and writing whole state arrays, so no Python
 runs per environment or per substep (`padl.sim.spin_pool` runs the shares).
 
-Body poses and the heading-frame observation features: right after its
-rollout, each thread computes them for its share with a kinematics-only model
-holding copies of the character, one C call per `kinematics_batch`
+Body poses and the heading-frame observation features: after the rollouts,
+the calling thread computes them for every environment with a kinematics-only
+model holding copies of the character, one C call per `kinematics_batch`
 environments (`padl.sim.batch_kinematics`).
 
 Contacts: the model's contact sensors, evaluated by MuJoCo at the start of the
@@ -32,7 +32,6 @@ from mujoco import rollout
 from torch import Tensor
 
 from padl.character.layout import BODY_NAMES, QPOS_SIZE, default_qpos, layout_from_model
-from padl.character.rotations import quat_rotate
 from padl.sim.base import SimConfig, Simulator, SimState
 from padl.sim.batch_kinematics import BatchKinematics
 from padl.sim.spin_pool import SpinPool
@@ -75,8 +74,12 @@ class MujocoCpuSimulator(Simulator):
 
         self._obj_qadr = [int(m.jnt_qposadr[m.joint(block_body_name(c)).id]) for c in self.object_names]
         self._obj_vadr = [int(m.jnt_dofadr[m.joint(block_body_name(c)).id]) for c in self.object_names]
-        self._obj_qpos_idx = torch.tensor(self._obj_qadr, dtype=torch.long)[:, None] + torch.arange(7)
-        self._obj_qvel_idx = torch.tensor(self._obj_vadr, dtype=torch.long)[:, None] + torch.arange(6)
+        self._obj_qpos_idx = np.asarray(self._obj_qadr, dtype=np.int64).reshape(-1, 1) + np.arange(7)  # (K,7)
+        self._obj_qvel_idx = np.asarray(self._obj_vadr, dtype=np.int64).reshape(-1, 1) + np.arange(6)  # (K,6)
+        # state-row columns a reset writes: the blocks' qpos / qvel, and the unit quaternions
+        self._obj_q_cols = (self._qpos_at + self._obj_qpos_idx).reshape(-1)
+        self._obj_v_cols = (self._qvel_at + self._obj_qvel_idx).reshape(-1)
+        self._quat_cols = self._qpos_at + 3 + np.asarray([0, *self._obj_qadr]).reshape(-1, 1) + np.arange(4)
         contact_adr = [int(m.sensor_adr[m.sensor(f"contact_{b}").id]) for b in BODY_NAMES]
         if contact_adr != list(range(contact_adr[0], contact_adr[0] + len(BODY_NAMES))):
             raise ValueError("contact sensors must be consecutive, in body order")
@@ -97,17 +100,17 @@ class MujocoCpuSimulator(Simulator):
         self._out_sensors = np.zeros((n, self.substeps, m.nsensordata))
         self._sensors = np.zeros((n, m.nsensordata))
         self._unstable = np.zeros(n, dtype=bool)
+        self._last_clock = np.zeros(n)  # each environment's clock before the last step
 
-        # one kinematics model per thread share, a small one for the few environments a reset touches
-        self._kinematics = [
-            BatchKinematics(max(1, min(kinematics_batch, share.stop - share.start))) for share in self._shares
-        ]
+        # one kinematics model for the read-out after a step, a small one for the few environments a reset touches
+        self._kinematics = BatchKinematics(max(1, min(kinematics_batch, n)))
         self._reset_kinematics = BatchKinematics(max(1, min(8, n)))
-        # One float32 read-out row per environment, filled by the stepping threads:
+        # One float32 read-out row per environment, filled after each step:
         # [qpos | qvel | body pos | body quat | root angular velocity | features | contacts].
         # get_state copies it once and hands out views.
         nb, nf = len(BODY_NAMES), self._reset_kinematics.num_features
-        widths = {"qpos": m.nq, "qvel": m.nv, "xpos": 3 * nb, "xquat": 4 * nb, "ang": 3, "feat": nf, "contact": nb}
+        widths = {"qpos": m.nq, "qvel": m.nv, "xpos": 3 * nb, "xquat": 4 * nb, "ang": 3, "feat": nf, "contact": nb,
+                  "obj_ang": 3 * self.num_objects}
         self._cols, at = {}, 0
         for key, w in widths.items():
             self._cols[key] = slice(at, at + w)
@@ -119,15 +122,18 @@ class MujocoCpuSimulator(Simulator):
         self._features = self._readout[:, self._cols["feat"]]
         if not (np.shares_memory(self._xpos, self._readout) and np.shares_memory(self._xquat, self._readout)):
             raise RuntimeError("read-out views must share the buffer")
-        self._no_objects = (torch.zeros(n, 0, 3), torch.zeros(n, 0, 4))
+        self._no_objects = (np.zeros((n, 0, 3), np.float32), np.zeros((n, 0, 4), np.float32),
+                            np.zeros((n, 0, 3), np.float32), np.zeros((n, 0, 3), np.float32))
 
         standing = torch.as_tensor(default_qpos(), dtype=torch.float64).expand(n, QPOS_SIZE)
         self.reset(torch.arange(n), standing, torch.zeros(n, QPOS_SIZE - 1, dtype=torch.float64))
 
     # --- stepping -------------------------------------------------------------
-    # Each thread steps its share of the environments and then, still in parallel,
-    # computes that share's body poses and features: the C calls release the GIL.
-    def _share_job(self, i: int, read_out: bool):
+    # The threads only step (GIL-free C); the read-out of all environments follows in
+    # one pass on the calling thread. Measured against each thread reading out its own
+    # share: 0.2-0.3 ms faster per control step on 2 vCPUs, because two threads running
+    # numpy at once pass the GIL back and forth (benchmarks/README.md).
+    def _share_job(self, i: int):
         share, nstep = self._shares[i], self.substeps
 
         def job() -> None:
@@ -135,21 +141,21 @@ class MujocoCpuSimulator(Simulator):
                 self._models[share], self._thread_datas[i], self._state[share], self._ctrl[share],
                 nstep=nstep, skip_checks=True, state=self._out_state[share], sensordata=self._out_sensors[share],
             )
-            # a restart sets the clock back to 0; a rollout that stopped early on another warning
-            # leaves it short: either way the step did not advance by one control step
-            advanced = self._out_state[share, -1, 0] - self._state[share, 0]
-            restarted = np.abs(advanced - self.control_dt) > 0.5 * self.model.opt.timestep
+            self._last_clock[share] = self._state[share, 0]
             self._state[share] = self._out_state[share, -1]
-            if read_out:
-                self._unstable[share] = restarted
-                self._sensors[share] = self._out_sensors[share, -1]
-                self._update_poses(share, self._kinematics[i])
 
         return job
 
     def _advance(self, pd_targets: Tensor, read_out: bool) -> None:
-        self._ctrl[:, :, : self.layout.num_dofs] = pd_targets.detach().cpu().numpy()[:, None, :]
-        self._pool.run([self._share_job(i, read_out) for i in range(len(self._shares))])
+        self._ctrl[:, :, : self.layout.num_dofs] = _numpy(pd_targets)[:, None, :]
+        self._pool.run([self._share_job(i) for i in range(len(self._shares))])
+        if read_out:
+            # a restart sets the clock back to 0; a rollout that stopped early on another warning
+            # leaves it short: either way the step did not advance by one control step
+            advanced = self._state[:, 0] - self._last_clock
+            self._unstable[:] = np.abs(advanced - self.control_dt) > 0.5 * self.model.opt.timestep
+            self._sensors[:] = self._out_sensors[:, -1]
+            self._update_poses(slice(None), self._kinematics)
 
     def _step(self, pd_targets: Tensor) -> None:
         self._advance(pd_targets, read_out=True)
@@ -170,6 +176,10 @@ class MujocoCpuSimulator(Simulator):
         self._readout[rows, self._cols["qpos"]] = self._state[rows, q0 : q0 + self.model.nq]
         self._readout[rows, self._cols["qvel"]] = self._state[rows, v0 : v0 + self.model.nv]
         self._readout[rows, self._cols["contact"]] = self._sensors[rows, self._contact_slice] > 0
+        if self.num_objects:  # MuJoCo's free-joint angular velocity is in the body frame; report the world's
+            state = self._state[rows]
+            ang = quat_rotate_np(state[:, q0 + self._obj_qpos_idx[:, 3:7]], state[:, v0 + self._obj_qvel_idx[:, 3:6]])
+            self._readout[rows, self._cols["obj_ang"]] = ang.reshape(len(state), -1)
 
     def _evaluate_contacts(self, env_ids: np.ndarray) -> None:
         """Contact sensors of environments `env_ids` at their current state (after resets)."""
@@ -183,55 +193,52 @@ class MujocoCpuSimulator(Simulator):
     # --- resets and read-out ----------------------------------------------------
     def _reset_envs(self, env_ids, qpos, qvel, object_qpos, object_qvel) -> None:
         q0, v0 = self._qpos_at, self._qvel_at
-        ids = env_ids.numpy()
+        ids = _numpy(env_ids)
         rows = np.repeat(self._template[None], len(ids), axis=0)
-        rows[:, q0 : q0 + QPOS_SIZE] = qpos.detach().cpu().numpy()
-        rows[:, v0 : v0 + QPOS_SIZE - 1] = qvel.detach().cpu().numpy()
-        oq = None if object_qpos is None else object_qpos.detach().cpu().numpy()
-        ov = None if object_qvel is None else object_qvel.detach().cpu().numpy()
-        for k in range(self.num_objects):
-            if oq is not None:
-                rows[:, q0 + self._obj_qadr[k] : q0 + self._obj_qadr[k] + 7] = oq[:, k]
-            if ov is not None:
-                rows[:, v0 + self._obj_vadr[k] : v0 + self._obj_vadr[k] + 6] = ov[:, k]
-        for adr in [0, *self._obj_qadr]:  # unit quaternions for the root and the blocks
-            quat = rows[:, q0 + adr + 3 : q0 + adr + 7]
-            quat /= np.sqrt(np.einsum("ij,ij->i", quat, quat))[:, None]
+        rows[:, q0 : q0 + QPOS_SIZE] = _numpy(qpos)
+        rows[:, v0 : v0 + QPOS_SIZE - 1] = _numpy(qvel)
+        if object_qpos is not None:
+            rows[:, self._obj_q_cols] = _numpy(object_qpos).reshape(len(ids), -1)
+        if object_qvel is not None:
+            rows[:, self._obj_v_cols] = _numpy(object_qvel).reshape(len(ids), -1)
+        quats = rows[:, self._quat_cols]  # (M, 1 + K, 4) unit quaternions for the root and the blocks
+        rows[:, self._quat_cols] = quats / np.sqrt(np.einsum("mkj,mkj->mk", quats, quats))[..., None]
         self._state[ids] = rows
         self._unstable[ids] = False
         self._evaluate_contacts(ids)
         self._update_poses(ids, self._reset_kinematics)
 
     def _read_state(self) -> SimState:
-        buf = torch.from_numpy(self._readout.copy())  # one private copy; the fields are views of it
-        c, n, nb = self._cols, self.num_envs, len(BODY_NAMES)
+        # One private copy of the read-out; every field is a numpy view of it wrapped by
+        # torch.from_numpy: right after the physics, torch's own slicing and arithmetic
+        # run with cold caches at several times their usual cost (benchmarks/README.md).
+        buf = self._readout.copy()
+        c, n, nb, k = self._cols, self.num_envs, len(BODY_NAMES), self.num_objects
         qpos, qvel = buf[:, c["qpos"]], buf[:, c["qvel"]]
-        if self.num_objects:
+        if k:
             object_qpos, object_qvel = qpos[:, self._obj_qpos_idx], qvel[:, self._obj_qvel_idx]  # (N,K,7), (N,K,6)
-            objects = (
-                object_qpos[..., 0:3], object_qpos[..., 3:7], object_qvel[..., 0:3],
-                quat_rotate(object_qpos[..., 3:7], object_qvel[..., 3:6]),
-            )
+            objects = (object_qpos[..., 0:3], object_qpos[..., 3:7], object_qvel[..., 0:3],
+                       buf[:, c["obj_ang"]].reshape(n, k, 3))
         else:
-            vec, quat = self._no_objects
-            objects = (vec, quat, vec, vec)
+            objects = self._no_objects
+        f = torch.from_numpy
         return SimState(
-            root_pos=qpos[:, 0:3],
-            root_quat=qpos[:, 3:7],
-            root_lin_vel=qvel[:, 0:3],
+            root_pos=f(qpos[:, 0:3]),
+            root_quat=f(qpos[:, 3:7]),
+            root_lin_vel=f(qvel[:, 0:3]),
             # MuJoCo's free-joint angular velocity is in the body frame; this is the world's
-            root_ang_vel=buf[:, c["ang"]],
-            dof_pos=qpos[:, 7:QPOS_SIZE],
-            dof_vel=qvel[:, 6 : QPOS_SIZE - 1],
-            body_pos=buf[:, c["xpos"]].view(n, nb, 3),
-            body_quat=buf[:, c["xquat"]].view(n, nb, 4),
-            body_contact=buf[:, c["contact"]] > 0.5,
-            object_pos=objects[0],
-            object_quat=objects[1],
-            object_lin_vel=objects[2],
-            object_ang_vel=objects[3],
-            heading_features=buf[:, c["feat"]],
-            unstable=torch.from_numpy(self._unstable.copy()),
+            root_ang_vel=f(buf[:, c["ang"]]),
+            dof_pos=f(qpos[:, 7:QPOS_SIZE]),
+            dof_vel=f(qvel[:, 6 : QPOS_SIZE - 1]),
+            body_pos=f(buf[:, c["xpos"]].reshape(n, nb, 3)),
+            body_quat=f(buf[:, c["xquat"]].reshape(n, nb, 4)),
+            body_contact=f(buf[:, c["contact"]] > 0.5),
+            object_pos=f(objects[0]),
+            object_quat=f(objects[1]),
+            object_lin_vel=f(objects[2]),
+            object_ang_vel=f(objects[3]),
+            heading_features=f(buf[:, c["feat"]]),
+            unstable=f(self._unstable.copy()),
         )
 
     def save_physics_state(self) -> np.ndarray:
@@ -252,3 +259,17 @@ class MujocoCpuSimulator(Simulator):
         self._pool.close()
         for r in self._rollouts:
             r.close()
+
+
+def _numpy(t: Tensor) -> np.ndarray:
+    """A CPU tensor's numpy view without going through torch's dispatcher when it can."""
+    if t.requires_grad or t.device.type != "cpu":
+        t = t.detach().cpu()
+    return t.numpy()
+
+
+def quat_rotate_np(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors v (..., 3) by unit quaternions q (..., 4) (w, x, y, z), in numpy."""
+    w, u = q[..., :1], q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)

@@ -5,18 +5,8 @@ import torch
 from padl.character.layout import BODY_NAMES, default_layout, load_character_model
 from padl.character.rotations import quat_rotate
 from padl.env.observations import compute_heading_features, compute_key_points, observation_indices
-from padl.sim.batch_kinematics import BatchKinematics, heading_and_tilt
+from padl.sim.batch_kinematics import BatchKinematics
 from tests.conftest import random_character_qpos
-
-
-def test_heading_and_tilt_recompose(rng):
-    from padl.character.rotations import axis_angle_to_quat, quat_mul
-
-    q = random_character_qpos(rng, 50, load_character_model())[:, 3:7]
-    yaw, tilt = heading_and_tilt(q)
-    yaw_q = axis_angle_to_quat(torch.tensor([0.0, 0, 1], dtype=torch.float64).expand(50, 3), torch.as_tensor(yaw))
-    back = quat_mul(yaw_q, torch.as_tensor(tilt))
-    assert torch.allclose(back, torch.as_tensor(q), atol=1e-12)
 
 
 def test_poses_and_features_match_mujoco_and_the_torch_observation(rng):
@@ -25,7 +15,7 @@ def test_poses_and_features_match_mujoco_and_the_torch_observation(rng):
     qpos = random_character_qpos(rng, n, m)
     qvel = rng.normal(size=(n, 37))
     kin = BatchKinematics(copies=3)
-    names = [kin.model.body(i).name for i in range(2, 2 + len(BODY_NAMES))]
+    names = [kin.model.body(i).name for i in range(1, 1 + len(BODY_NAMES))]
     assert names == [f"env0/{b}" for b in BODY_NAMES]
     pos, quat, ang_world, feats = kin.compute(qpos, qvel)
     assert feats.shape == (n, 12 + 78 + 18) == (n, kin.num_features)

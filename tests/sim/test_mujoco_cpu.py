@@ -154,6 +154,35 @@ def test_blocks_are_in_the_state_and_can_be_toppled():
         assert up[1, 2] < 0.3  # pushed block toppled
 
 
+def test_block_angular_velocity_is_in_the_world_frame():
+    import mujoco
+
+    blocks = [BlockConfig("red", (1.5, 0.0)), BlockConfig("blue", (-2.0, 1.0))]
+    with make_simulator(SimConfig(num_envs=2), SceneConfig(blocks=blocks)) as sim:
+        oq = torch.zeros(2, 2, 7, dtype=torch.float64)
+        oq[:, 0, :3] = torch.tensor([1.5, 0.0, 3.0])  # in the air: nothing touches it during the step
+        oq[:, 1, :3] = torch.tensor([-2.0, 1.0, 0.5])
+        oq[:, :, 3] = 1.0
+        # red: rolled 90 degrees about world x, so its body z axis is world -y
+        oq[:, 0, 3:7] = torch.tensor([math.cos(math.pi / 4), math.sin(math.pi / 4), 0, 0], dtype=torch.float64)
+        ov = torch.zeros(2, 2, 6, dtype=torch.float64)
+        ov[:, 0, 5] = 3.0  # MuJoCo's free joint: body-frame angular velocity, about body z
+        qpos, qvel = _standing(2)
+        sim.reset(torch.arange(2), qpos, qvel, oq, ov)
+        assert torch.allclose(sim.get_state().object_ang_vel[:, 0], torch.tensor([0.0, -3.0, 0.0]), atol=1e-5)
+        assert torch.allclose(sim.get_state().object_ang_vel[:, 1], torch.zeros(3))
+        sim.step(torch.zeros(2, 31))
+        st = sim.get_state()
+        m, d = sim.model, mujoco.MjData(sim.model)
+        d.qpos[:] = sim.full_qpos(0)
+        d.qvel[:] = sim.save_physics_state()[0, sim._qvel_at : sim._qvel_at + m.nv]
+        mujoco.mj_forward(m, d)
+        res = np.zeros(6)  # MuJoCo's world-frame (angular, linear) velocity of the red block
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, m.body("block_red").id, res, 0)
+        assert np.allclose(st.object_ang_vel[0, 0].numpy(), res[:3], atol=1e-4)
+        assert abs(float(st.object_ang_vel[0, 0].norm()) - 3.0) < 0.05  # free flight keeps the spin
+
+
 def test_scene_rejects_bad_blocks():
     with pytest.raises(PadlError, match="unknown block colour"):
         build_scene_model(SceneConfig(blocks=[BlockConfig("chartreuse")]))
