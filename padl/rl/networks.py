@@ -46,7 +46,9 @@ class GaussianPolicy(nn.Module):
         self.log_std = nn.Parameter(torch.full((action_dim,), cfg.log_std), requires_grad=cfg.learn_std)
 
     def distribution(self, obs: Tensor) -> torch.distributions.Normal:
-        return torch.distributions.Normal(self.mean(obs), self.log_std.exp().expand(obs.shape[0], -1))
+        # no argument validation: ~50 us per call, and NaN actions are refused by the simulator anyway
+        return torch.distributions.Normal(self.mean(obs), self.log_std.exp().expand(obs.shape[0], -1),
+                                          validate_args=False)
 
     def log_prob(self, obs: Tensor, actions: Tensor) -> Tensor:
         return self.distribution(obs).log_prob(actions).sum(-1)

@@ -15,6 +15,11 @@ class RunningNormalizer(nn.Module):
         self.register_buffer("mean", torch.zeros(size, dtype=torch.float64))
         self.register_buffer("var", torch.ones(size, dtype=torch.float64))
         self.register_buffer("count", torch.zeros((), dtype=torch.float64))
+        self._cache: tuple[tuple, Tensor, Tensor] | None = None  # (key, mean, 1 / std) in forward's dtype
+
+    def _stats_key(self, dtype: torch.dtype) -> tuple:
+        # any change to the buffers (update, load_state_dict, in-place edits) changes the key
+        return (dtype, id(self.mean), self.mean._version, id(self.var), self.var._version)
 
     @torch.no_grad()
     def update(self, x: Tensor) -> None:
@@ -23,14 +28,16 @@ class RunningNormalizer(nn.Module):
         n = x.shape[0]
         if n == 0:
             return
-        batch_mean = x.mean(0)
-        batch_var = x.var(0, unbiased=False)
+        batch_var, batch_mean = torch.var_mean(x, dim=0, unbiased=False)
         total = self.count + n
         delta = batch_mean - self.mean
         self.mean += delta * n / total
-        self.var = (self.var * self.count + batch_var * n + delta**2 * self.count * n / total) / total
+        self.var.copy_((self.var * self.count + batch_var * n + delta**2 * self.count * n / total) / total)
         self.count.fill_(total)
 
     def forward(self, x: Tensor) -> Tensor:
-        out = (x - self.mean.to(x.dtype)) / torch.sqrt(self.var.to(x.dtype) + self.eps)
-        return out.clamp(-self.clip, self.clip)
+        key = self._stats_key(x.dtype)
+        if self._cache is None or self._cache[0] != key:  # the statistics in x's dtype, once per change
+            self._cache = (key, self.mean.to(x.dtype), torch.rsqrt(self.var + self.eps).to(x.dtype))
+        _, mean, inv_std = self._cache
+        return ((x - mean) * inv_std).clamp(-self.clip, self.clip)

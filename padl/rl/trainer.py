@@ -102,8 +102,9 @@ class SkillTrainer:
             buf["obs"].append(x)
             buf["actions"].append(actions)
             buf["logp"].append(dist.log_prob(actions).sum(-1))
-            buf["values"].append(self.value(x))
-            buf["next_values"].append(self.value(self.obs_norm(pre_reset_obs)))
+            values = self.value(torch.cat((x, self.obs_norm(pre_reset_obs))))  # V(s) and V(s') in one pass
+            buf["values"].append(values[: len(x)])
+            buf["next_values"].append(values[len(x) :])
             buf["s"].append(step.char_obs_prev)
             buf["s2"].append(step.char_obs_next)
             buf["z"].append(step.latents)

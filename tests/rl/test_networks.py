@@ -31,3 +31,21 @@ def test_policy_and_value_shapes_presets():
     assert not pi.log_std.requires_grad  # fixed by default
     assert d.mean.abs().max() < 0.5  # starts near zero actions
     assert GaussianPolicy(10, 3, NetworkConfig(learn_std=True)).log_std.requires_grad
+
+
+def test_normalizer_forward_follows_every_change_of_its_statistics():
+    g = torch.Generator().manual_seed(0)
+    norm = RunningNormalizer(3)
+    x = torch.randn(50, 3, generator=g) * torch.tensor([1.0, 2.0, 3.0]) + 4.0
+    expect = lambda: ((x - norm.mean.float()) / torch.sqrt(norm.var.float() + norm.eps)).clamp(-5, 5)  # noqa: E731
+    assert torch.allclose(norm(x), x.clamp(-5, 5), atol=1e-4)  # fresh: mean 0, var 1
+    norm.update(x)
+    assert torch.allclose(norm(x), expect(), atol=1e-5)
+    assert abs(float(norm(x).mean())) < 1e-5
+    norm.mean[0] += 1.0  # in-place edits (warm starts do this) are seen too
+    assert torch.allclose(norm(x), expect(), atol=1e-5)
+    other = RunningNormalizer(3)
+    other.update(2 * x)
+    norm.load_state_dict(other.state_dict())
+    assert torch.allclose(norm(x), expect(), atol=1e-5)
+    assert torch.allclose(norm(x.double()), expect().double(), atol=1e-5)
