@@ -24,3 +24,27 @@ def random_character_qpos(rng: np.random.Generator, n: int, model) -> np.ndarray
     ranges = model.jnt_range[1 : 1 + QPOS_SIZE - 7]
     q[:, 7:] = rng.uniform(ranges[:, 0], ranges[:, 1], size=(n, QPOS_SIZE - 7))
     return q
+
+
+@pytest.fixture(scope="session")
+def policies_dir(tmp_path_factory):
+    """Untrained tiny task policies (facing, location, strike), saved as `padl train` runs."""
+    root = tmp_path_factory.mktemp("policies")
+    from padl.embedding.checkpoint import read_checkpoint
+    from padl.embedding.space import default_checkpoint_dir
+    from padl.motion.dataset import load_dataset
+    from padl.motion.library import MotionLibrary
+    from padl.rl.networks import NetworkConfig
+    from padl.rl.trainer import PPOConfig, SkillTrainer, TrainConfig, make_env
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    library = MotionLibrary(load_dataset())
+    for task in ("facing", "location", "strike"):
+        cfg = TrainConfig(task=task, num_envs=2, ppo=PPOConfig(horizon=4),
+                          network=NetworkConfig(discriminator_hidden=(16,)), seed=len(task))
+        sim, env = make_env(cfg, library, latents)
+        with sim:
+            SkillTrainer(env, cfg).save(root / task, {})
+    return root
+
+

@@ -19,10 +19,12 @@ class NetworkConfig:
     discriminator_hidden: tuple[int, ...] = field(default_factory=lambda: (256, 256))
     log_std: float = -2.9  # initial (or fixed) log std of the actions; ASE fixes it at -2.9
     learn_std: bool = False
+    # policy and value hidden layers instead of the preset's (e.g. --set network.hidden_layers=[128,128])
+    hidden_layers: tuple[int, ...] | None = None
 
     @property
     def hidden(self) -> tuple[int, ...]:
-        return PRESETS[self.preset]
+        return self.hidden_layers if self.hidden_layers is not None else PRESETS[self.preset]
 
 
 def mlp(inputs: int, hidden: tuple[int, ...], outputs: int) -> nn.Sequential:

@@ -49,3 +49,15 @@ def test_normalizer_forward_follows_every_change_of_its_statistics():
     norm.load_state_dict(other.state_dict())
     assert torch.allclose(norm(x), expect(), atol=1e-5)
     assert torch.allclose(norm(x.double()), expect().double(), atol=1e-5)
+
+
+def test_hidden_layers_override_the_preset_and_survive_the_saved_config():
+    from padl.config import apply_overrides, config_to_dict
+    from padl.rl.trainer import TrainConfig, train_config_from_saved
+
+    cfg = apply_overrides(TrainConfig(), ["network.hidden_layers=[64, 32]"])
+    assert cfg.network.hidden == (64, 32) and cfg.network.preset == "cpu"
+    widths = [m.out_features for m in GaussianPolicy(10, 3, cfg.network).mean if isinstance(m, torch.nn.Linear)]
+    assert widths == [64, 32, 3]
+    assert train_config_from_saved(config_to_dict(cfg)).network.hidden == (64, 32)
+    assert TrainConfig().network.hidden == PRESETS["cpu"]

@@ -1,0 +1,29 @@
+"""Slim copies of task-policy runs for shipping: only what acting needs.
+
+A training run's `model.pt` also holds the value network, the discriminator,
+both optimisers, the simulator state and RNG states (5 MB and more for the cpu
+preset); `padl play` and `padl serve` need the policy and its observation
+normaliser only. The slim folder is still a checkpoint folder (DESIGN.md:
+config.yaml, model.pt, metrics.json) that `TaskPolicy.from_run` loads; it
+cannot be resumed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from padl.embedding.checkpoint import read_checkpoint, write_checkpoint
+from padl.errors import PadlError
+
+ACTING_TENSORS = ("policy", "obs_norm")
+
+
+def export_policy(run: Path, out: Path, notes: dict | None = None) -> None:
+    """Write the acting part of the run in `run` to `out`; `notes` (e.g. the training
+    command and an evaluation) go into metrics.json beside the run's own summary."""
+    config, tensors, metrics = read_checkpoint(run)
+    if "train" not in config or any(k not in tensors for k in ACTING_TENSORS):
+        raise PadlError(f"{run}: not a policy run")
+    summary = {k: v for k, v in metrics.items() if k != "history"}
+    write_checkpoint(Path(out), config, {k: tensors[k] for k in ACTING_TENSORS},
+                     {"source_run": summary, **(notes or {})})

@@ -1,0 +1,27 @@
+import pytest
+import torch
+
+from padl.control.controller import TaskPolicy
+from padl.embedding.checkpoint import read_checkpoint, write_checkpoint
+from padl.errors import PadlError
+from padl.rl.export import export_policy
+
+
+def test_exported_policy_acts_like_the_run(policies_dir, tmp_path):
+    run = policies_dir / "location"
+    export_policy(run, tmp_path / "slim", {"command": "padl train ..."})
+    config, tensors, metrics = read_checkpoint(tmp_path / "slim")
+    assert set(tensors) == {"policy", "obs_norm"}
+    assert metrics["command"] == "padl train ..."
+    assert config == read_checkpoint(run)[0]
+    full, slim = TaskPolicy.from_run(run), TaskPolicy.from_run(tmp_path / "slim")
+    assert slim.task == full.task == "location"
+    obs = torch.randn(5, full.obs_norm.mean.numel())
+    assert torch.equal(slim.act(obs), full.act(obs))
+
+
+def test_export_refuses_a_folder_without_a_policy(tmp_path):
+    write_checkpoint(tmp_path / "emb", {"model": {}}, {"clip_latents": torch.zeros(2, 3)}, {})
+    with pytest.raises(PadlError, match="not a policy run"):
+        export_policy(tmp_path / "emb", tmp_path / "out")
+    assert not (tmp_path / "out").exists()
