@@ -16,7 +16,8 @@ $(STAMP): pyproject.toml scripts/setup-system.sh
 	touch $(STAMP)
 
 demo: setup
-	$(BIN)/padl render --out outputs/standing.mp4 --seconds 3
+	$(BIN)/padl play --task-command "knock over the blue block" --skill-command "shield charge forward" \
+		--seconds 6 --out outputs/demo.mp4 --json
 
 test: setup
 	$(BIN)/python -m pytest

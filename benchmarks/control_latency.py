@@ -2,8 +2,7 @@
 
     python benchmarks/control_latency.py [--commands 20] [--seconds 10]
 
-Policies: cpu-preset task policies, untrained (the same networks and cost as
-trained ones), saved as `padl train` runs in a temporary folder; or `--policies DIR`.
+Policies: the shipped task policies (padl/data/checkpoints/policies/), or `--policies DIR`.
 - latency: a new task command and a new skill command (never seen before, so
   nothing is cached) -> parse, encode the skill, goal, first action of the new
   policy; median and max over `--commands` pairs, in ms;
@@ -19,35 +18,18 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import tempfile
 import time
 from pathlib import Path
 
 import torch
 
-from padl.control.play import make_controller
-from padl.embedding.checkpoint import read_checkpoint
-from padl.embedding.space import default_checkpoint_dir
-from padl.motion.dataset import load_dataset
-from padl.motion.library import MotionLibrary
-from padl.rl.trainer import SkillTrainer, make_env, preset_config
+from padl.control.play import default_policies_dir, make_controller
 
 TASKS = ["go to the {} block", "knock over the {} block", "face the {} block", "walk up to the {} pillar",
          "topple the {} tower", "look at the {} box"]
 COLOURS = ["navy", "maroon", "sky blue", "tangerine", "lavender", "forest green", "crimson", "cobalt", "plum", "lime"]
 SKILLS = ["run forward", "walk slowly", "shield charge", "swing the sword", "sprint", "crouch walk", "jog",
           "sneak forward", "spin around", "kick high"]
-
-
-def untrained_policies(root: Path) -> Path:
-    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
-    library = MotionLibrary(load_dataset())
-    for task in ("facing", "location", "strike"):
-        cfg = preset_config("cpu", task=task, num_envs=1)
-        sim, env = make_env(cfg, library, latents)
-        with sim:
-            SkillTrainer(env, cfg).save(root / task, {})
-    return root
 
 
 def viewer_real_time(policies_root: Path, seconds: float) -> float:
@@ -71,8 +53,7 @@ def main() -> None:
     ap.add_argument("--policies", type=Path)
     args = ap.parse_args()
     torch.set_num_threads(1)
-    tmp = tempfile.TemporaryDirectory()
-    policies_root = args.policies or untrained_policies(Path(tmp.name))
+    policies_root = args.policies or default_policies_dir()
     ctl = make_controller(policies_root)
     with ctl.sim as sim:
         ctl.set_commands("go to the red block", "walk")
@@ -94,6 +75,7 @@ def main() -> None:
         viewer_factor = viewer_real_time(policies_root, args.seconds)
     print(json.dumps({"viewer_real_time_factor": viewer_factor, "commands": args.commands,
                       "latencies_ms": [round(x, 1) for x in latencies], "latency_ms_median": round(statistics.median(latencies), 1),
+                      "latency_ms_p90": round(sorted(latencies)[int(0.9 * (len(latencies) - 1))], 1),
                       "latency_ms_max": round(max(latencies), 1), "sim_seconds": round(steps * sim.control_dt, 2),
                       "wall_seconds": round(wall, 2), "real_time_factor": round(steps * sim.control_dt / wall, 2)}))
 

@@ -123,3 +123,23 @@ def test_controller_stands_a_restarted_character_up_where_it_was(controller_part
         state = ctl.step().state
         assert torch.allclose(state.root_pos[0, :2], torch.tensor([1.5, -0.5]), atol=1e-5)
         assert abs(state.root_pos[0, 2].item() - default_qpos()[2]) < 1e-5 and not state.unstable.any()
+
+
+def test_shipped_task_policies_load_slim_and_drive_the_controller():
+    from padl.control.play import default_policies_dir, load_policies, make_controller
+    from padl.embedding.checkpoint import read_checkpoint
+
+    root = default_policies_dir()
+    policies = load_policies(root)
+    assert set(policies) == {"facing", "location", "strike"}
+    for task in policies:
+        assert (root / task / "model.pt").stat().st_size < 25e6
+        _, tensors, metrics = read_checkpoint(root / task)
+        assert set(tensors) == {"policy", "obs_norm"}  # slim: padl.rl.export
+        assert metrics["command"].startswith("padl train --task " + task)
+    controller = make_controller()  # the shipped policies are the default
+    with controller.sim:
+        controller.set_commands("knock over the blue block", "shield charge forward")
+        steps = [controller.step() for _ in range(3)]
+        assert {(s.task, s.object) for s in steps} == {("strike", "blue")}
+        assert all(torch.isfinite(s.actions).all() for s in steps)
