@@ -24,6 +24,9 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
     config, tensors, _ = read_checkpoint(checkpoint)
     if "train" not in config:
         raise PadlError(f"{checkpoint}: not a policy checkpoint")
+    missing = [k for k in ("policy", "discriminator", "obs_norm", "disc_norm", "task_weight") if k not in tensors]
+    if missing:  # e.g. a slim export (padl.rl.export): the returns need the run's discriminator
+        raise PadlError(f"{checkpoint}: lacks {', '.join(missing)} (a slim policy export?); evaluate the full training run")
     cfg = train_config_from_saved(config["train"])
     latents = read_checkpoint(embedding or default_checkpoint_dir())[1]["clip_latents"]
     library = MotionLibrary(load_dataset(dataset))

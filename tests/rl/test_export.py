@@ -25,3 +25,12 @@ def test_export_refuses_a_folder_without_a_policy(tmp_path):
     with pytest.raises(PadlError, match="not a policy run"):
         export_policy(tmp_path / "emb", tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_eval_of_a_slim_export_is_refused_in_one_line(tmp_path, capsys):
+    from padl.cli import main
+    from padl.control.play import default_policies_dir
+
+    assert main(["eval", "task", "--checkpoint", str(default_policies_dir() / "facing"), "--json"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("padl: error: ") and "slim policy export" in err and "\n" not in err
