@@ -205,9 +205,13 @@ class SkillTrainer:
     def warm_start(self, tensors: dict) -> None:
         """Start from another run's networks (e.g. a task policy from the skill policy):
         layers are copied; the first layers' goal inputs, which the source may not have,
-        start at zero, so the warm-started policy first acts like the source."""
+        start at zero, so the warm-started policy first acts like the source. A slim export
+        (`padl.rl.export`: policy and normaliser only) leaves the value network and the
+        discriminator at their fresh initialisation."""
         char, lat, goal = self.env.char_obs_size, self.env.latent_dim, self.env.goal_dim
         for name, net in (("policy", self.policy), ("value", self.value)):
+            if name not in tensors:
+                continue
             src = tensors[name]
             dst = net.state_dict()
             for key, value in src.items():
@@ -229,8 +233,9 @@ class SkillTrainer:
             buf = getattr(self.obs_norm, key)
             buf[:char], buf[char + goal:] = src_norm[key][:char], src_norm[key][char + src_goal:]
         self.obs_norm.count.copy_(src_norm["count"])
-        self.disc.load_state_dict(tensors["discriminator"])
-        self.disc_norm.load_state_dict(tensors["disc_norm"])
+        if "discriminator" in tensors:
+            self.disc.load_state_dict(tensors["discriminator"])
+            self.disc_norm.load_state_dict(tensors["disc_norm"])
 
     def restore(self, tensors: dict) -> None:
         self.policy.load_state_dict(tensors["policy"])

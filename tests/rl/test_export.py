@@ -34,3 +34,19 @@ def test_eval_of_a_slim_export_is_refused_in_one_line(tmp_path, capsys):
     assert main(["eval", "task", "--checkpoint", str(default_policies_dir() / "facing"), "--json"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("padl: error: ") and "slim policy export" in err and "\n" not in err
+
+
+def test_a_slim_export_warm_starts_a_new_run(policies_dir, tmp_path, capsys):
+    from padl.cli import main
+
+    export_policy(policies_dir / "strike", tmp_path / "slim")
+    full = TaskPolicy.from_run(policies_dir / "strike")
+    assert main(["train", "--task", "strike", "--out", str(tmp_path / "b"), "--samples", "8", "--num-envs", "2",
+                 "--set", "ppo.horizon=4", "--set", "network.discriminator_hidden=[16]", "--init",
+                 str(tmp_path / "slim"), "--json"]) == 0
+    _, tensors, _ = read_checkpoint(tmp_path / "b")
+    assert {"value", "discriminator"} <= set(tensors)  # fresh ones, trained a little
+    # the warm-started policy's first layer came from the source (then moved by one small update)
+    first = tensors["policy"]["mean.0.weight"]
+    src = full.policy.state_dict()["mean.0.weight"]
+    assert first.shape == src.shape and (first - src).abs().max() < 0.05
