@@ -106,7 +106,8 @@ class MujocoCpuSimulator(Simulator):
         self._kinematics = BatchKinematics(max(1, min(kinematics_batch, n)))
         self._reset_kinematics = BatchKinematics(max(1, min(8, n)))
         # One float32 read-out row per environment, filled after each step:
-        # [qpos | qvel | body pos | body quat | root angular velocity | features | contacts].
+        # [qpos | qvel | body pos | body quat | root angular velocity | features | contacts |
+        #  blocks' world angular velocity].
         # get_state copies it once and hands out views.
         nb, nf = len(BODY_NAMES), self._reset_kinematics.num_features
         widths = {"qpos": m.nq, "qvel": m.nv, "xpos": 3 * nb, "xquat": 4 * nb, "ang": 3, "feat": nf, "contact": nb,
@@ -130,9 +131,9 @@ class MujocoCpuSimulator(Simulator):
 
     # --- stepping -------------------------------------------------------------
     # The threads only step (GIL-free C); the read-out of all environments follows in
-    # one pass on the calling thread. Measured against each thread reading out its own
-    # share: 0.2-0.3 ms faster per control step on 2 vCPUs, because two threads running
-    # numpy at once pass the GIL back and forth (benchmarks/README.md).
+    # one pass on the calling thread. Against each thread reading out its own share
+    # (in-process A/B on 2 vCPUs): 0.2-0.3 ms faster per step in one harness, equal
+    # within noise in the benchmark's loop; kept as the simpler of the two.
     def _share_job(self, i: int):
         share, nstep = self._shares[i], self.substeps
 
