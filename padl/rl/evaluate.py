@@ -39,22 +39,27 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
                              ("obs_norm", trainer.obs_norm), ("disc_norm", trainer.disc_norm)):
             module.load_state_dict(tensors[name])
         trainer.task_weight = float(tensors["task_weight"])
-        obs = trainer.obs  # the trainer reset the environments
-        returns, lengths = torch.zeros(n), torch.zeros(n)
-        reached = torch.zeros(n, dtype=torch.bool)
         done_returns, done_lengths, falls, successes = [], [], [], []
         while len(done_returns) < episodes:
-            actions = trainer.policy.distribution(trainer.obs_norm(obs)).mean
-            step = env.step(actions)
-            r = skill_reward(trainer.disc(trainer.disc_norm(step.char_obs_prev), trainer.disc_norm(step.char_obs_next),
-                                          step.latents))
-            returns += r + trainer.task_weight * step.task_reward
-            lengths += 1
-            reached |= step.success
-            for i in (step.terminated | step.truncated).nonzero()[:, 0].tolist():
-                if len(done_returns) < episodes:
-                    # a physics restart is no success either
-                    fell = bool(step.fell[i] | step.unstable[i])
+            # one round: every environment's next episode counts once, however long it runs
+            # (counting episodes as they end would favour the short ones)
+            want = min(n, episodes - len(done_returns))
+            if done_returns:
+                trainer.obs = env.reset()
+            obs = trainer.obs
+            returns, lengths = torch.zeros(n), torch.zeros(n)
+            reached = torch.zeros(n, dtype=torch.bool)
+            open_ = torch.arange(n) < want  # episodes of this round still running
+            while open_.any():
+                actions = trainer.policy.distribution(trainer.obs_norm(obs)).mean
+                step = env.step(actions)
+                r = skill_reward(trainer.disc(trainer.disc_norm(step.char_obs_prev),
+                                              trainer.disc_norm(step.char_obs_next), step.latents))
+                returns += r + trainer.task_weight * step.task_reward
+                lengths += 1
+                reached |= step.success
+                for i in ((step.terminated | step.truncated) & open_).nonzero()[:, 0].tolist():
+                    fell = bool(step.fell[i] | step.unstable[i])  # a physics restart is no success either
                     done_returns.append(float(returns[i]))
                     done_lengths.append(float(lengths[i]) * sim.control_dt)
                     falls.append(fell)
@@ -64,9 +69,8 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
                         successes.append(bool(step.success[i]))
                     else:
                         successes.append(bool(reached[i]))
-                returns[i] = lengths[i] = 0
-                reached[i] = False
-            obs = step.obs
+                    open_[i] = False
+                obs = step.obs
     fall_rate = sum(falls) / episodes
     return {
         "task": cfg.task,

@@ -95,6 +95,29 @@ def test_eval_task_json(tmp_path, capsys):
     assert out["success_rate"] == 1.0 - out["fall_rate"] and 0 < out["mean_episode_s"] <= 10.0
 
 
+def test_eval_counts_every_environment_s_episode_once_however_long(tmp_path, monkeypatch):
+    """Env 0 runs a 30-step episode while envs 1-3 end at every step: counting episodes as
+    they end would fill the four slots with 1-step episodes (mean 1 step)."""
+    import dataclasses
+
+    from padl.rl.evaluate import evaluate_task
+
+    _trained(tmp_path, "run", 64)
+    real_step, count = SkillEnv.step, {"n": 0}
+
+    def step(self, actions):
+        out = real_step(self, actions)
+        count["n"] += 1
+        others = torch.tensor([False, True, True, True])
+        return dataclasses.replace(out, terminated=others, fell=others, unstable=torch.zeros(4, dtype=torch.bool),
+                                   truncated=torch.tensor([count["n"] % 30 == 0, False, False, False]))
+
+    monkeypatch.setattr(SkillEnv, "step", step)
+    out = evaluate_task(tmp_path / "run", episodes=4)
+    assert out["fall_rate"] == 0.75 and out["success_rate"] == 0.25
+    assert abs(out["mean_episode_s"] - (30 + 1 + 1 + 1) / 4 / 30) < 1e-6
+
+
 import pytest  # noqa: E402
 
 
