@@ -1,13 +1,13 @@
 train:
   task: facing
   num_envs: 64
-  samples: 1000000
+  samples: 500000
   seed: 0
   ppo:
     horizon: 32
     epochs: 4
     minibatches: 4
-    lr: 0.0001
+    lr: 2.0e-05
     disc_lr: 0.0001
     clip: 0.2
     gamma: 0.99
@@ -26,11 +26,12 @@ train:
     discriminator_hidden:
     - 256
     - 256
-    log_std: -2.9
+    log_std: -4.6
     learn_std: false
+    hidden_layers: null
   env:
     episode_s: 10.0
-    rsi_prob: 0.9
+    rsi_prob: 0.0
     fall_height: 0.3
     fall_on_contact: true
     fall_contact_height: 0.15
