@@ -54,7 +54,14 @@ def make_controller(policies_dir: Path | None = None, backend: str = "minilm", e
                     start_angle: float = 0.0) -> Controller:
     """One character standing at the origin among the five blocks (a 3 m ring rotated by
     `start_angle`), driven by the task policies in `policies_dir`; the caller closes
-    `controller.sim`. Parser and skill space share one MiniLM."""
+    `controller.sim`. Parser and skill space share one MiniLM.
+
+    Everything allocated up to here is frozen out of the garbage collector's sight
+    (`gc.freeze`): a full collection over the ~0.5M objects of MiniLM, its tokenizer
+    and torch took ~0.3 s on the development machine, a stall Python may start on its
+    own in the middle of a command in a long-running `padl serve`."""
+    import gc
+
     from padl.embedding.space import SkillSpace
 
     policies = load_policies(policies_dir or default_policies_dir())
@@ -64,7 +71,9 @@ def make_controller(policies_dir: Path | None = None, backend: str = "minilm", e
     sim = make_simulator(SimConfig(num_envs=1, threads=1), scene)
     try:
         stand_at_origin(sim)
-        return Controller(sim, policies, parser, space)
+        controller = Controller(sim, policies, parser, space)
+        gc.freeze()
+        return controller
     except BaseException:
         sim.close()
         raise

@@ -137,7 +137,11 @@ def test_shipped_task_policies_load_slim_and_drive_the_controller():
         _, tensors, metrics = read_checkpoint(root / task)
         assert set(tensors) == {"policy", "obs_norm"}  # slim: padl.rl.export
         assert metrics["command"].startswith("padl train --task " + task)
+    import gc
+
     controller = make_controller()  # the shipped policies are the default
+    # the loaded models are frozen out of the collector's sight: no 0.3 s full collections mid-command
+    assert gc.get_freeze_count() > 100_000
     with controller.sim:
         controller.set_commands("knock over the blue block", "shield charge forward")
         steps = [controller.step() for _ in range(3)]
