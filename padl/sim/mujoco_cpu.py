@@ -32,6 +32,7 @@ from mujoco import rollout
 from torch import Tensor
 
 from padl.character.layout import BODY_NAMES, QPOS_SIZE, default_qpos, layout_from_model
+from padl.character.rotations import quat_rotate
 from padl.sim.base import SimConfig, Simulator, SimState
 from padl.sim.batch_kinematics import BatchKinematics
 from padl.sim.spin_pool import SpinPool
@@ -178,9 +179,9 @@ class MujocoCpuSimulator(Simulator):
         self._readout[rows, self._cols["qvel"]] = self._state[rows, v0 : v0 + self.model.nv]
         self._readout[rows, self._cols["contact"]] = self._sensors[rows, self._contact_slice] > 0
         if self.num_objects:  # MuJoCo's free-joint angular velocity is in the body frame; report the world's
-            state = self._state[rows]
-            ang = quat_rotate_np(state[:, q0 + self._obj_qpos_idx[:, 3:7]], state[:, v0 + self._obj_qvel_idx[:, 3:6]])
-            self._readout[rows, self._cols["obj_ang"]] = ang.reshape(len(state), -1)
+            state = torch.from_numpy(self._state[rows])
+            ang = quat_rotate(state[:, q0 + self._obj_qpos_idx[:, 3:7]], state[:, v0 + self._obj_qvel_idx[:, 3:6]])
+            self._readout[rows, self._cols["obj_ang"]] = ang.reshape(len(state), -1).numpy()
 
     def _evaluate_contacts(self, env_ids: np.ndarray) -> None:
         """Contact sensors of environments `env_ids` at their current state (after resets)."""
@@ -268,9 +269,3 @@ def _numpy(t: Tensor) -> np.ndarray:
         t = t.detach().cpu()
     return t.numpy()
 
-
-def quat_rotate_np(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vectors v (..., 3) by unit quaternions q (..., 4) (w, x, y, z), in numpy."""
-    w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
