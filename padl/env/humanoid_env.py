@@ -103,7 +103,8 @@ class HumanoidEnv:
             self.config.fall_height, self.config.fall_on_contact,
         ) | physics_restarted(state)
         after = state
-        if fallen.any():
-            self._reset_standing(fallen.nonzero()[:, 0])
+        fallen_ids = fallen.nonzero()[:, 0]
+        if len(fallen_ids):
+            self._reset_standing(fallen_ids)
             after = self.sim.get_state()
         return StepResult(obs=observe_state(after, self.obs_indices), fallen=fallen, state=state)

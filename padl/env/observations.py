@@ -149,10 +149,10 @@ def compute_character_observation(
 
 
 def observe_state(state, idx: ObservationIndices) -> Tensor:
-    """The observation of a `padl.sim.SimState`. -> (N, 140). Uses the heading-frame
-    features the simulator computed natively when it provides them (same values)."""
-    if state.heading_features is not None:
-        return assemble_observation(state.root_pos[:, 2], state.heading_features, state.dof_vel, idx.num_joints)
+    """The observation of a `padl.sim.SimState`. -> (N, 140). The simulator's own
+    when it provides one (same values)."""
+    if state.character_obs is not None:
+        return state.character_obs
     key_pos = compute_key_points(state.body_pos, state.body_quat, idx.key_bodies, idx.key_offsets)
     return compute_character_observation(
         state.root_pos, state.root_quat, state.root_lin_vel, state.root_ang_vel,

@@ -11,6 +11,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -39,9 +40,9 @@ class SimState:
     dof_pos (N,31) dof_vel (N,31) hinge angles (rad) and rates (rad/s);
     body_pos (N,B,3) body_quat (N,B,4); body_contact (N,B) bool, touching the floor;
     object_pos (N,K,3) object_quat (N,K,4) object_lin_vel (N,K,3) object_ang_vel (N,K,3);
-    heading_features (N, 12 + 6 J + 3 K) or None: a backend may compute the
-    heading-frame parts of the observation natively; they then equal
-    `padl.env.observations.compute_heading_features` of this state.
+    character_obs (N, 140) or None: a backend may compute the character observation
+    natively; it then equals `padl.env.observations.compute_character_observation`
+    of this state.
     unstable (N,) bool or None: the physics engine hit a NaN or a huge acceleration
     during the last step and restarted the environment from the model's default
     state (the rest of this state then describes that restart, not a motion).
@@ -60,7 +61,7 @@ class SimState:
     object_quat: Tensor
     object_lin_vel: Tensor
     object_ang_vel: Tensor
-    heading_features: Tensor | None = None
+    character_obs: Tensor | None = None
     unstable: Tensor | None = None
 
     def character_qpos(self) -> Tensor:
@@ -107,7 +108,7 @@ class Simulator(ABC):
     def step(self, pd_targets: Tensor) -> None:
         """Advance every environment by one control step towards PD targets (N, 31) in radians."""
         _check_shape("pd_targets", pd_targets, (self.num_envs, self.layout.num_dofs))
-        if not torch.isfinite(pd_targets).all():
+        if not _all_finite(pd_targets):
             raise PadlError("pd_targets contain NaN or inf")
         self._step(pd_targets)
 
@@ -157,3 +158,11 @@ class Simulator(ABC):
 def _check_shape(name: str, t: Tensor, shape: tuple[int, ...]) -> None:
     if tuple(t.shape) != shape:
         raise PadlError(f"{name} must have shape {shape}, got {tuple(t.shape)}")
+
+
+def _all_finite(t: Tensor) -> bool:
+    """No NaN or inf in `t` (numpy for a plain CPU tensor: right after the physics,
+    torch's dispatcher costs several times numpy's call)."""
+    if t.device.type == "cpu" and not t.requires_grad:
+        return bool(np.isfinite(t.numpy()).all())
+    return bool(torch.isfinite(t).all())

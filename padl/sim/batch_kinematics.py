@@ -2,13 +2,17 @@
 
 The model holds `copies` characters, each the character itself (free root and
 hinges, so a copy's qpos is the character's qpos verbatim) with sites at the
-key points. One `mj_kinematics` + `mj_sensorPos` gives every body's world pose
-and, through frame sensors, the pieces of the observation: the root's axes and
-the key points in world axes, and each joint's axes in its parent body's frame
-(heading-independent). A few numpy operations then rotate the world vectors
-into the heading frame (see `padl.env.observations`). Few numpy operations
-matter here: this runs right after the physics, when every interpreter call
-costs several times its usual time.
+key points, and after them one "heading" body per copy: three slides and a
+hinge about z, set to the copy's pelvis position and heading angle (the root's
+x axis on the floor). One `mj_kinematics` + `mj_sensorPos` then gives every
+body's world pose and, through frame sensors, most of the observation in its
+final frame: the root's axes and the key points relative to the heading body
+(the heading frame of `padl.env.observations`), and each joint's axes in its
+parent body's frame; a few numpy copies lay them out as the character
+observation (`padl.env.observations`), and only the root's velocities are
+rotated in numpy. Few numpy
+operations matter here: this runs right after the physics, when every
+interpreter call costs several times its usual time.
 """
 
 from __future__ import annotations
@@ -44,19 +48,34 @@ def build_batch_kinematics_model(copies: int) -> mujoco.MjModel:
             child.body(body).add_site(name=f"key{k}", pos=list(offset))
         spec.worldbody.add_frame().attach_body(child.body("pelvis"), p, "")
 
-        def frame_axes(obj: str, ref: str | None) -> None:
+        def frame_axes(obj: str, ref: str) -> None:
             for sensor in (mujoco.mjtSensor.mjSENS_FRAMEXAXIS, mujoco.mjtSensor.mjSENS_FRAMEZAXIS):
-                if ref is None:
-                    spec.add_sensor(type=sensor, objtype=xbody, objname=p + obj)
-                else:
-                    spec.add_sensor(type=sensor, objtype=xbody, objname=p + obj, reftype=xbody, refname=p + ref)
+                spec.add_sensor(type=sensor, objtype=xbody, objname=p + obj, reftype=xbody, refname=ref)
 
-        frame_axes("pelvis", None)  # world axes
+        frame_axes("pelvis", _heading_name(i))
         for _, body, _ in JOINT_GROUPS:
-            frame_axes(body, parents[body])
-        for k in range(_NK):  # world positions
-            spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=site, objname=f"{p}key{k}")
+            frame_axes(body, p + parents[body])
+        for k in range(_NK):
+            spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=site, objname=f"{p}key{k}",
+                            reftype=xbody, refname=_heading_name(i))
+    for i in range(copies):  # after every character, so the copies' bodies and qpos stay contiguous
+        heading = spec.worldbody.add_body(name=_heading_name(i), mass=1.0, inertia=[1.0, 1.0, 1.0],
+                                          explicitinertial=True)
+        free = mujoco.mjtLimited.mjLIMITED_FALSE
+        for axis in ((1, 0, 0), (0, 1, 0), (0, 0, 1)):
+            heading.add_joint(type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(axis), limited=free)
+        heading.add_joint(type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], limited=free)
     return spec.compile()
+
+
+def _heading_name(i: int) -> str:
+    return f"env{i}/heading"
+
+
+# root quaternion (w, x, y, z) -> its x axis' world x and y (times |q|^2): q^T A_k q
+_HEADING_FORMS = np.zeros((2, 4, 4))
+_HEADING_FORMS[0] = np.diag([1.0, 1.0, -1.0, -1.0])  # w^2 + x^2 - y^2 - z^2
+_HEADING_FORMS[1, 1, 2] = _HEADING_FORMS[1, 2, 1] = _HEADING_FORMS[1, 0, 3] = _HEADING_FORMS[1, 3, 0] = 1.0  # 2(xy + wz)
 
 
 class BatchKinematics:
@@ -64,47 +83,57 @@ class BatchKinematics:
 
     def __init__(self, copies: int):
         self.copies = copies
-        self.model = build_batch_kinematics_model(copies)
-        if self.model.nq != copies * QPOS_SIZE:
+        self.model = m = build_batch_kinematics_model(copies)
+        nc = copies * QPOS_SIZE
+        heading_ids = [m.body(_heading_name(i)).id for i in range(copies)]
+        if m.nq != nc + 4 * copies or heading_ids != list(range(1 + copies * _NB, 1 + copies * (_NB + 1))):
             raise RuntimeError("unexpected kinematics model layout")
         self.data = mujoco.MjData(self.model)
-        self._nsens = self.model.nsensordata // copies  # 6 + 6 J + 3 K per copy
-        self.num_features = self._nsens + 6  # + root linear and angular velocity
-        self._joints = slice(6, self._nsens - 3 * _NK)
+        self._nsens = ns = m.nsensordata // copies  # 6 + 6 J + 3 K per copy
+        self.obs_size = 1 + ns + 6 + QPOS_SIZE - 7  # + root height, root velocities, hinge velocities
+        self._keys_at = ns - 3 * _NK  # where the key points start among a copy's sensors
+        self._char_qpos = self.data.qpos[:nc].reshape(copies, QPOS_SIZE)
+        self._heading_qpos = self.data.qpos[nc:].reshape(copies, 4)  # pelvis x, y, z; heading angle
+        self._root_xmat = self.data.xmat[1 : 1 + copies * _NB : _NB].reshape(copies, 3, 3)
+        self._heading_xmat = self.data.xmat[1 + copies * _NB :].reshape(copies, 3, 3)
 
-    def compute(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def compute(self, qpos: np.ndarray, qvel: np.ndarray, out: tuple[np.ndarray, ...] | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Character states qpos (N,38), qvel (N,37) -> body_pos (N,17,3), body_quat (N,17,4),
-        world-frame root angular velocity (N,3), and features (N, 12 + 6 J + 3 K): root tangent/normal,
-        root linear and angular velocity, joint tangents/normals, key points, all in the
-        heading frame (`padl.env.observations.compute_heading_features`)."""
+        world-frame root angular velocity (N,3), and the character observation (N,140) of
+        `padl.env.observations.compute_character_observation` (where the root's x axis is
+        vertical, the heading is taken as world x). `out`: arrays of those shapes to fill
+        (any float dtype) instead of new ones."""
         n = len(qpos)
-        pos, quat = np.empty((n, _NB, 3)), np.empty((n, _NB, 4))
-        ang_world, feats = np.empty((n, 3)), np.empty((n, self.num_features))
-        m, d, b, ns = self.model, self.data, self.copies, self._nsens
-        joints = self._joints
-        for start in range(0, n, b):
-            stop = min(start + b, n)
-            k = stop - start
-            q, v = qpos[start:stop], qvel[start:stop]
-            d.qpos[: k * QPOS_SIZE] = q.reshape(-1)
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_sensorPos(m, d)
-            bodies = slice(1, 1 + k * _NB)
-            pos[start:stop] = d.xpos[bodies].reshape(k, _NB, 3)
-            quat[start:stop] = d.xquat[bodies].reshape(k, _NB, 4)
-            sens = d.sensordata[: k * ns].reshape(k, ns)
-            ang = ang_world[start:stop] = np.einsum("nij,nj->ni", d.xmat[1 : 1 + k * _NB : _NB].reshape(k, 3, 3), v[:, 3:6])
-            # world vectors: root x and z axes, linear and angular velocity, key points from the pelvis
-            world = np.concatenate((sens[:, :6], v[:, :3], ang, sens[:, joints.stop :]), axis=1).reshape(k, -1, 3)
-            world[:, 4:] -= q[:, None, 0:3]
-            # heading = the root x axis on the floor; rotate the vectors by -heading about z
-            fx, fy = world[:, 0:1, 0], world[:, 0:1, 1]
-            inv = 1.0 / np.sqrt(np.maximum(fx * fx + fy * fy, 1e-24))
-            c, s = fx * inv, fy * inv
-            local = np.stack((c * world[..., 0] + s * world[..., 1], c * world[..., 1] - s * world[..., 0],
-                              world[..., 2]), axis=-1).reshape(k, -1)
-            f = feats[start:stop]
-            f[:, :12] = local[:, :12]
-            f[:, 12 : 12 + joints.stop - joints.start] = sens[:, joints]
-            f[:, 12 + joints.stop - joints.start :] = local[:, 12:]
-        return pos, quat, ang_world, feats
+        if out is None:
+            out = (np.empty((n, _NB, 3)), np.empty((n, _NB, 4)), np.empty((n, 3)), np.empty((n, self.obs_size)))
+        for start in range(0, n, self.copies):
+            stop = min(start + self.copies, n)
+            self._batch(qpos[start:stop], qvel[start:stop], *(o[start:stop] for o in out))
+        return out
+
+    def _batch(self, q: np.ndarray, v: np.ndarray, pos: np.ndarray, quat: np.ndarray, ang: np.ndarray,
+               obs: np.ndarray) -> None:
+        m, d, k, keys = self.model, self.data, len(q), self._keys_at
+        self._char_qpos[:k] = q
+        heading = self._heading_qpos[:k]
+        heading[:, :3] = q[:, :3]
+        xy = np.einsum("ni,kij,nj->nk", q[:, 3:7], _HEADING_FORMS, q[:, 3:7])
+        heading[:, 3] = np.arctan2(xy[:, 1], xy[:, 0])
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_sensorPos(m, d)
+        bodies = slice(1, 1 + k * _NB)
+        pos[:] = d.xpos[bodies].reshape(k, _NB, 3)
+        quat[:] = d.xquat[bodies].reshape(k, _NB, 4)
+        ang[:] = np.einsum("nij,nj->ni", self._root_xmat[:k], v[:, 3:6])
+        # root velocities (world) into the heading frame: R_heading^T v
+        vel = np.einsum("nji,nkj->nki", self._heading_xmat[:k], np.stack((v[:, :3], ang), axis=1))
+        sens = d.sensordata[: k * self._nsens].reshape(k, self._nsens)
+        # [root height | root axes | root velocities | joint axes | hinge velocities | key points]
+        obs[:, 0] = q[:, 2]
+        obs[:, 1:7] = sens[:, :6]
+        obs[:, 7:13] = vel.reshape(k, 6)
+        hinges = 7 + keys
+        obs[:, 13:hinges] = sens[:, 6:keys]
+        obs[:, hinges : hinges + QPOS_SIZE - 7] = v[:, 6:]
+        obs[:, hinges + QPOS_SIZE - 7 :] = sens[:, keys:]

@@ -94,6 +94,7 @@ class MujocoCpuSimulator(Simulator):
         self._rollouts = [rollout.Rollout(nthread=0) for _ in self._shares]
         self._thread_datas = [[mujoco.MjData(m)] for _ in self._shares]
         self._models = [m] * n
+        self._jobs = [self._share_job(i) for i in range(len(self._shares))]
 
         self._state = np.repeat(self._template[None], n, axis=0)
         self._ctrl = np.zeros((n, self.substeps, m.nu))
@@ -107,11 +108,11 @@ class MujocoCpuSimulator(Simulator):
         self._kinematics = BatchKinematics(max(1, min(kinematics_batch, n)))
         self._reset_kinematics = BatchKinematics(max(1, min(8, n)))
         # One float32 read-out row per environment, filled after each step:
-        # [qpos | qvel | body pos | body quat | root angular velocity | features | contacts |
+        # [qpos | qvel | body pos | body quat | root angular velocity | character observation | contacts |
         #  blocks' world angular velocity].
         # get_state copies it once and hands out views.
-        nb, nf = len(BODY_NAMES), self._reset_kinematics.num_features
-        widths = {"qpos": m.nq, "qvel": m.nv, "xpos": 3 * nb, "xquat": 4 * nb, "ang": 3, "feat": nf, "contact": nb,
+        nb, no = len(BODY_NAMES), self._reset_kinematics.obs_size
+        widths = {"qpos": m.nq, "qvel": m.nv, "xpos": 3 * nb, "xquat": 4 * nb, "ang": 3, "obs": no, "contact": nb,
                   "obj_ang": 3 * self.num_objects}
         self._cols, at = {}, 0
         for key, w in widths.items():
@@ -121,7 +122,7 @@ class MujocoCpuSimulator(Simulator):
         self._xpos = self._readout[:, self._cols["xpos"]].reshape(n, nb, 3)
         self._xquat = self._readout[:, self._cols["xquat"]].reshape(n, nb, 4)
         self._root_ang_vel = self._readout[:, self._cols["ang"]]
-        self._features = self._readout[:, self._cols["feat"]]
+        self._obs = self._readout[:, self._cols["obs"]]
         if not (np.shares_memory(self._xpos, self._readout) and np.shares_memory(self._xquat, self._readout)):
             raise RuntimeError("read-out views must share the buffer")
         self._no_objects = (np.zeros((n, 0, 3), np.float32), np.zeros((n, 0, 4), np.float32),
@@ -150,7 +151,7 @@ class MujocoCpuSimulator(Simulator):
 
     def _advance(self, pd_targets: Tensor, read_out: bool) -> None:
         self._ctrl[:, :, : self.layout.num_dofs] = _numpy(pd_targets)[:, None, :]
-        self._pool.run([self._share_job(i) for i in range(len(self._shares))])
+        self._pool.run(self._jobs)
         if read_out:
             # a restart sets the clock back to 0; a rollout that stopped early on another warning
             # leaves it short: either way the step did not advance by one control step
@@ -166,15 +167,15 @@ class MujocoCpuSimulator(Simulator):
         self._advance(pd_targets, read_out=False)
 
     def _update_poses(self, rows: slice | np.ndarray, kinematics: BatchKinematics) -> None:
-        """Body poses and heading-frame features of environments `rows` from their state."""
+        """Body poses and character observations of environments `rows` from their state."""
         q0, v0 = self._qpos_at, self._qvel_at
-        pos, quat, ang_vel, feats = kinematics.compute(
-            self._state[rows, q0 : q0 + QPOS_SIZE], self._state[rows, v0 : v0 + QPOS_SIZE - 1]
-        )
-        self._xpos[rows] = pos
-        self._xquat[rows] = quat
-        self._root_ang_vel[rows] = ang_vel
-        self._features[rows] = feats
+        qpos, qvel = self._state[rows, q0 : q0 + QPOS_SIZE], self._state[rows, v0 : v0 + QPOS_SIZE - 1]
+        views = (self._xpos, self._xquat, self._root_ang_vel, self._obs)
+        if isinstance(rows, slice):  # straight into the read-out
+            kinematics.compute(qpos, qvel, out=tuple(v[rows] for v in views))
+        else:
+            for view, value in zip(views, kinematics.compute(qpos, qvel)):
+                view[rows] = value
         self._readout[rows, self._cols["qpos"]] = self._state[rows, q0 : q0 + self.model.nq]
         self._readout[rows, self._cols["qvel"]] = self._state[rows, v0 : v0 + self.model.nv]
         self._readout[rows, self._cols["contact"]] = self._sensors[rows, self._contact_slice] > 0
@@ -188,8 +189,9 @@ class MujocoCpuSimulator(Simulator):
         m, d = self.model, self._scratch
         for i in env_ids:
             mujoco.mj_setState(m, d, self._state[i], _STATE)
-            mujoco.mj_fwdPosition(m, d)
-            mujoco.mj_sensorPos(m, d)  # contact sensors need only the position stage
+            mujoco.mj_kinematics(m, d)  # contact sensors need only poses and collisions
+            mujoco.mj_collision(m, d)
+            mujoco.mj_sensorPos(m, d)
             self._sensors[i] = d.sensordata
 
     # --- resets and read-out ----------------------------------------------------
@@ -239,7 +241,7 @@ class MujocoCpuSimulator(Simulator):
             object_quat=f(objects[1]),
             object_lin_vel=f(objects[2]),
             object_ang_vel=f(objects[3]),
-            heading_features=f(buf[:, c["feat"]]),
+            character_obs=f(buf[:, c["obs"]]),
             unstable=f(self._unstable.copy()),
         )
 
