@@ -31,12 +31,21 @@ def _parents() -> dict[str, str]:
     return {b: spec.body(b).parent.name for b in BODY_NAMES[1:]}
 
 
-def build_batch_kinematics_model(copies: int) -> mujoco.MjModel:
+def build_batch_kinematics_model(copies: int, contacts: bool = False) -> mujoco.MjModel:
+    """`copies` characters and their heading bodies; with `contacts`, also the floor and
+    each copy's floor-contact sensors (as the character's own), the copies colliding
+    with the floor only."""
     xml = mjcf_path().read_text()
     spec = mujoco.MjSpec.from_string(xml)  # keeps the character's options, so attaching is silent
+    contact_sensors = [s for s in spec.sensors if s.type == mujoco.mjtSensor.mjSENS_CONTACT]
+    floor = spec.geom("floor")
+    # pairs (a, floor) collide iff (a.contype & floor.conaffinity) or (floor.contype & a.conaffinity)
+    touches_floor = {g.name: bool((g.contype & floor.conaffinity) or (floor.contype & g.conaffinity))
+                     for g in spec.geoms if g.name != "floor"}
     for element in list(spec.actuators) + list(spec.sensors):
         spec.delete(element)
     spec.delete(spec.body("pelvis"))
+    floor.contype, floor.conaffinity = 1, 0
     parents = _parents()
     xbody, site = mujoco.mjtObj.mjOBJ_XBODY, mujoco.mjtObj.mjOBJ_SITE
     for i in range(copies):
@@ -46,6 +55,8 @@ def build_batch_kinematics_model(copies: int) -> mujoco.MjModel:
             child.delete(element)
         for k, (body, offset) in enumerate(KEY_POINTS):
             child.body(body).add_site(name=f"key{k}", pos=list(offset))
+        for g in child.geoms:  # never each other, the floor as in the character's model
+            g.contype, g.conaffinity = 0, int(touches_floor.get(g.name, False))
         spec.worldbody.add_frame().attach_body(child.body("pelvis"), p, "")
 
         def frame_axes(obj: str, ref: str) -> None:
@@ -65,6 +76,11 @@ def build_batch_kinematics_model(copies: int) -> mujoco.MjModel:
         for axis in ((1, 0, 0), (0, 1, 0), (0, 0, 1)):
             heading.add_joint(type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(axis), limited=free)
         heading.add_joint(type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], limited=free)
+    if contacts:  # after every frame sensor: (copies, bodies) contact flags
+        for i in range(copies):
+            for c in contact_sensors:
+                spec.add_sensor(type=c.type, objtype=c.objtype, objname=f"env{i}/{c.objname}", reftype=c.reftype,
+                                refname=c.refname, intprm=list(c.intprm), dim=c.dim)
     return spec.compile()
 
 
@@ -79,17 +95,22 @@ _HEADING_FORMS[1, 1, 2] = _HEADING_FORMS[1, 2, 1] = _HEADING_FORMS[1, 0, 3] = _H
 
 
 class BatchKinematics:
-    """Body poses and heading-frame features for up to `copies` characters per C call."""
+    """Body poses and character observations (with `contacts`: floor-contact flags too)
+    for up to `copies` characters per C call."""
 
-    def __init__(self, copies: int):
+    def __init__(self, copies: int, contacts: bool = False):
         self.copies = copies
-        self.model = m = build_batch_kinematics_model(copies)
+        self.model = m = build_batch_kinematics_model(copies, contacts)
         nc = copies * QPOS_SIZE
         heading_ids = [m.body(_heading_name(i)).id for i in range(copies)]
         if m.nq != nc + 4 * copies or heading_ids != list(range(1 + copies * _NB, 1 + copies * (_NB + 1))):
             raise RuntimeError("unexpected kinematics model layout")
         self.data = mujoco.MjData(self.model)
-        self._nsens = ns = m.nsensordata // copies  # 6 + 6 J + 3 K per copy
+        self.contacts = contacts
+        self._nsens = ns = m.nsensordata // copies - (_NB if contacts else 0)  # 6 + 6 J + 3 K per copy
+        self._contact_flags = self.data.sensordata[copies * ns :].reshape(copies, -1)
+        if self._contact_flags.shape[1] != (_NB if contacts else 0):
+            raise RuntimeError("unexpected kinematics sensor layout")
         self.obs_size = 1 + ns + 6 + QPOS_SIZE - 7  # + root height, root velocities, hinge velocities
         self._keys_at = ns - 3 * _NK  # where the key points start among a copy's sensors
         self._char_qpos = self.data.qpos[:nc].reshape(copies, QPOS_SIZE)
@@ -97,19 +118,25 @@ class BatchKinematics:
         self._root_xmat = self.data.xmat[1 : 1 + copies * _NB : _NB].reshape(copies, 3, 3)
         self._heading_xmat = self.data.xmat[1 + copies * _NB :].reshape(copies, 3, 3)
 
-    def compute(self, qpos: np.ndarray, qvel: np.ndarray, out: tuple[np.ndarray, ...] | None = None
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def compute(self, qpos: np.ndarray, qvel: np.ndarray, out: tuple[np.ndarray, ...] | None = None,
+                contacts: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Character states qpos (N,38), qvel (N,37) -> body_pos (N,17,3), body_quat (N,17,4),
         world-frame root angular velocity (N,3), and the character observation (N,140) of
         `padl.env.observations.compute_character_observation` (where the root's x axis is
         vertical, the heading is taken as world x). `out`: arrays of those shapes to fill
-        (any float dtype) instead of new ones."""
+        (any float dtype) instead of new ones. `contacts` (N,17), with a model built with
+        contacts: filled with each body's floor-contact flag (the character model's contact
+        sensors) at that state."""
+        if contacts is not None and not self.contacts:
+            raise ValueError("this kinematics model has no contact sensors")
         n = len(qpos)
         if out is None:
             out = (np.empty((n, _NB, 3)), np.empty((n, _NB, 4)), np.empty((n, 3)), np.empty((n, self.obs_size)))
         for start in range(0, n, self.copies):
             stop = min(start + self.copies, n)
             self._batch(qpos[start:stop], qvel[start:stop], *(o[start:stop] for o in out))
+            if contacts is not None:
+                contacts[start:stop] = self._contact_flags[: stop - start] > 0
         return out
 
     def _batch(self, q: np.ndarray, v: np.ndarray, pos: np.ndarray, quat: np.ndarray, ang: np.ndarray,
@@ -121,6 +148,8 @@ class BatchKinematics:
         xy = np.einsum("ni,kij,nj->nk", q[:, 3:7], _HEADING_FORMS, q[:, 3:7])
         heading[:, 3] = np.arctan2(xy[:, 1], xy[:, 0])
         mujoco.mj_kinematics(m, d)
+        if self.contacts:
+            mujoco.mj_collision(m, d)
         mujoco.mj_sensorPos(m, d)
         bodies = slice(1, 1 + k * _NB)
         pos[:] = d.xpos[bodies].reshape(k, _NB, 3)

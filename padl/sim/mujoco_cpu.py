@@ -11,7 +11,9 @@ model holding copies of the character, one C call per `kinematics_batch`
 environments (`padl.sim.batch_kinematics`).
 
 Contacts: the model's contact sensors, evaluated by MuJoCo at the start of the
-last substep (for a freshly reset environment: at its reset state).
+last substep; for a freshly reset environment, at its reset state by the small
+kinematics model of resets (its copies collide with the floor only, under the
+character model's own filters and contact sensors).
 
 Instability: when MuJoCo meets a NaN or huge acceleration it restarts that
 environment from the model's default state and sets its clock back to 0 (and a
@@ -66,7 +68,6 @@ class MujocoCpuSimulator(Simulator):
         self._qpos_at = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
         self._qvel_at = self._qpos_at + m.nq
         scratch = mujoco.MjData(m)
-        self._scratch = scratch
         self._template = np.zeros(self._nstate)
         mujoco.mj_getState(m, scratch, self._template, _STATE)
         self._template[0] = _RESET_TIME
@@ -100,13 +101,13 @@ class MujocoCpuSimulator(Simulator):
         self._ctrl = np.zeros((n, self.substeps, m.nu))
         self._out_state = np.zeros((n, self.substeps, self._nstate))
         self._out_sensors = np.zeros((n, self.substeps, m.nsensordata))
-        self._sensors = np.zeros((n, m.nsensordata))
         self._unstable = np.zeros(n, dtype=bool)
         self._last_clock = np.zeros(n)  # each environment's clock before the last step
 
-        # one kinematics model for the read-out after a step, a small one for the few environments a reset touches
+        # one kinematics model for the read-out after a step, a small one (with floor contacts)
+        # for the few environments a reset touches
         self._kinematics = BatchKinematics(max(1, min(kinematics_batch, n)))
-        self._reset_kinematics = BatchKinematics(max(1, min(8, n)))
+        self._reset_kinematics = BatchKinematics(max(1, min(8, n)), contacts=True)
         # One float32 read-out row per environment, filled after each step:
         # [qpos | qvel | body pos | body quat | root angular velocity | character observation | contacts |
         #  blocks' world angular velocity].
@@ -119,12 +120,9 @@ class MujocoCpuSimulator(Simulator):
             self._cols[key] = slice(at, at + w)
             at += w
         self._readout = np.zeros((n, at), dtype=np.float32)
-        self._xpos = self._readout[:, self._cols["xpos"]].reshape(n, nb, 3)
-        self._xquat = self._readout[:, self._cols["xquat"]].reshape(n, nb, 4)
-        self._root_ang_vel = self._readout[:, self._cols["ang"]]
-        self._obs = self._readout[:, self._cols["obs"]]
-        if not (np.shares_memory(self._xpos, self._readout) and np.shares_memory(self._xquat, self._readout)):
-            raise RuntimeError("read-out views must share the buffer")
+        self._readout_block_views = self._readout_views(self._readout)
+        self._reset_block = np.zeros_like(self._readout)  # rows of environments being reset
+        self._reset_block_views = self._readout_views(self._reset_block)
         self._no_objects = (np.zeros((n, 0, 3), np.float32), np.zeros((n, 0, 4), np.float32),
                             np.zeros((n, 0, 3), np.float32), np.zeros((n, 0, 3), np.float32))
 
@@ -157,8 +155,8 @@ class MujocoCpuSimulator(Simulator):
             # leaves it short: either way the step did not advance by one control step
             advanced = self._state[:, 0] - self._last_clock
             self._unstable[:] = np.abs(advanced - self.control_dt) > 0.5 * self.model.opt.timestep
-            self._sensors[:] = self._out_sensors[:, -1]
-            self._update_poses(slice(None), self._kinematics)
+            self._fill_readout(self._state, self._readout, self._readout_block_views, self._kinematics,
+                               sensors=self._out_sensors[:, -1])
 
     def _step(self, pd_targets: Tensor) -> None:
         self._advance(pd_targets, read_out=True)
@@ -166,33 +164,34 @@ class MujocoCpuSimulator(Simulator):
     def _step_physics_only(self, pd_targets: Tensor) -> None:
         self._advance(pd_targets, read_out=False)
 
-    def _update_poses(self, rows: slice | np.ndarray, kinematics: BatchKinematics) -> None:
-        """Body poses and character observations of environments `rows` from their state."""
-        q0, v0 = self._qpos_at, self._qvel_at
-        qpos, qvel = self._state[rows, q0 : q0 + QPOS_SIZE], self._state[rows, v0 : v0 + QPOS_SIZE - 1]
-        views = (self._xpos, self._xquat, self._root_ang_vel, self._obs)
-        if isinstance(rows, slice):  # straight into the read-out
-            kinematics.compute(qpos, qvel, out=tuple(v[rows] for v in views))
-        else:
-            for view, value in zip(views, kinematics.compute(qpos, qvel)):
-                view[rows] = value
-        self._readout[rows, self._cols["qpos"]] = self._state[rows, q0 : q0 + self.model.nq]
-        self._readout[rows, self._cols["qvel"]] = self._state[rows, v0 : v0 + self.model.nv]
-        self._readout[rows, self._cols["contact"]] = self._sensors[rows, self._contact_slice] > 0
+    def _fill_readout(self, states: np.ndarray, out: np.ndarray, views: tuple[np.ndarray, ...],
+                      kinematics: BatchKinematics, sensors: np.ndarray | None = None) -> None:
+        """Read-out rows `out` (M, W) of MuJoCo states `states` (M, nstate): body poses, character
+        observations, contact flags, ...; `views` = `_readout_views(out)`. The contact flags come
+        from `sensors` (the rollout's, of those rows) or, if None, are evaluated at those states
+        by the kinematics model."""
+        q0, v0, c = self._qpos_at, self._qvel_at, self._cols
+        qpos, qvel = states[:, q0 : q0 + self.model.nq], states[:, v0 : v0 + self.model.nv]
+        flags = None if sensors is not None else out[:, c["contact"]]
+        kinematics.compute(qpos[:, :QPOS_SIZE], qvel[:, : QPOS_SIZE - 1], out=views, contacts=flags)
+        out[:, c["qpos"]] = qpos
+        out[:, c["qvel"]] = qvel
+        if sensors is not None:
+            out[:, c["contact"]] = sensors[:, self._contact_slice] > 0
         if self.num_objects:  # MuJoCo's free-joint angular velocity is in the body frame; report the world's
-            state = torch.from_numpy(self._state[rows])
+            state = torch.from_numpy(states)
             ang = quat_rotate(state[:, q0 + self._obj_qpos_idx[:, 3:7]], state[:, v0 + self._obj_qvel_idx[:, 3:6]])
-            self._readout[rows, self._cols["obj_ang"]] = ang.reshape(len(state), -1).numpy()
+            out[:, c["obj_ang"]] = ang.reshape(len(state), -1).numpy()
 
-    def _evaluate_contacts(self, env_ids: np.ndarray) -> None:
-        """Contact sensors of environments `env_ids` at their current state (after resets)."""
-        m, d = self.model, self._scratch
-        for i in env_ids:
-            mujoco.mj_setState(m, d, self._state[i], _STATE)
-            mujoco.mj_kinematics(m, d)  # contact sensors need only poses and collisions
-            mujoco.mj_collision(m, d)
-            mujoco.mj_sensorPos(m, d)
-            self._sensors[i] = d.sensordata
+    def _readout_views(self, out: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Body positions, body quaternions, root angular velocity and observation columns of
+        read-out rows `out` (views)."""
+        c, m, nb = self._cols, len(out), len(BODY_NAMES)
+        views = (out[:, c["xpos"]].reshape(m, nb, 3), out[:, c["xquat"]].reshape(m, nb, 4), out[:, c["ang"]],
+                 out[:, c["obs"]])
+        if not all(np.shares_memory(v, out) for v in views):
+            raise RuntimeError("read-out views must share the buffer")
+        return views
 
     # --- resets and read-out ----------------------------------------------------
     def _reset_envs(self, env_ids, qpos, qvel, object_qpos, object_qvel) -> None:
@@ -201,16 +200,20 @@ class MujocoCpuSimulator(Simulator):
         rows = np.repeat(self._template[None], len(ids), axis=0)
         rows[:, q0 : q0 + QPOS_SIZE] = _numpy(qpos)
         rows[:, v0 : v0 + QPOS_SIZE - 1] = _numpy(qvel)
-        if object_qpos is not None:
+        if object_qpos is None:  # the blocks' template quaternions are unit already
+            root = rows[:, q0 + 3 : q0 + 7]
+            root /= np.sqrt(np.einsum("mj,mj->m", root, root))[:, None]
+        else:
             rows[:, self._obj_q_cols] = _numpy(object_qpos).reshape(len(ids), -1)
+            quats = rows[:, self._quat_cols]  # (M, 1 + K, 4) unit quaternions for the root and the blocks
+            rows[:, self._quat_cols] = quats / np.sqrt(np.einsum("mkj,mkj->mk", quats, quats))[..., None]
         if object_qvel is not None:
             rows[:, self._obj_v_cols] = _numpy(object_qvel).reshape(len(ids), -1)
-        quats = rows[:, self._quat_cols]  # (M, 1 + K, 4) unit quaternions for the root and the blocks
-        rows[:, self._quat_cols] = quats / np.sqrt(np.einsum("mkj,mkj->mk", quats, quats))[..., None]
         self._state[ids] = rows
         self._unstable[ids] = False
-        self._evaluate_contacts(ids)
-        self._update_poses(ids, self._reset_kinematics)
+        block = self._reset_block[: len(ids)]
+        self._fill_readout(rows, block, tuple(v[: len(ids)] for v in self._reset_block_views), self._reset_kinematics)
+        self._readout[ids] = block
 
     def _read_state(self) -> SimState:
         # One private copy of the read-out; every field is a numpy view of it wrapped by
@@ -252,8 +255,7 @@ class MujocoCpuSimulator(Simulator):
         self._state[:] = saved
         self._unstable[:] = False
         if read_out:  # body poses, features and contact flags of the restored states
-            self._evaluate_contacts(np.arange(self.num_envs))
-            self._update_poses(slice(None), self._reset_kinematics)
+            self._fill_readout(self._state, self._readout, self._readout_block_views, self._reset_kinematics)
 
     def full_qpos(self, env: int) -> np.ndarray:
         """The complete MuJoCo qpos of one environment (character and objects), for rendering."""

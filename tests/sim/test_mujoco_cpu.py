@@ -113,6 +113,51 @@ def test_contact_flags_for_a_lying_character():
     assert flags["shield"]
 
 
+def _floor_bodies(m, qpos: np.ndarray) -> set[str]:
+    """Character bodies touching the floor at full qpos `qpos`, from MuJoCo's own contact list."""
+    from padl.character.layout import BODY_NAMES
+
+    import mujoco
+
+    d = mujoco.MjData(m)
+    d.qpos[:] = qpos
+    mujoco.mj_forward(m, d)
+    floor = m.geom("floor").id
+    return {m.body(m.geom_bodyid[c.geom2 if c.geom1 == floor else c.geom1]).name
+            for c in d.contact[: d.ncon] if floor in (c.geom1, c.geom2)} & set(BODY_NAMES)
+
+
+def test_contact_flags_right_after_resets_and_restores(rng):
+    """Reset states (more than one batch of the reset kinematics model), some lying, some
+    standing, one leaning on a block: the flags are the bodies on the floor, as MuJoCo's
+    contact list of the scene says (block contacts do not count)."""
+    from tests.conftest import random_character_qpos
+
+    n = 11
+    with make_simulator(SimConfig(num_envs=n), SceneConfig(blocks=[BlockConfig("red", (0.5, 0.0))])) as sim:
+        qpos, qvel = _standing(n)
+        qpos[1:9] = torch.as_tensor(random_character_qpos(rng, 8, sim.model))
+        qpos[1:9, 2] = torch.as_tensor(rng.uniform(0.05, 0.4, size=8))  # low: limbs through the floor
+        qpos[9, :2] = torch.tensor([0.3, 0.0])  # standing, its front against the block
+        sim.reset(torch.arange(n), qpos, qvel)
+        saved = sim.save_physics_state()
+
+        def check() -> int:
+            flags = sim.get_state().body_contact
+            down = 0
+            for i in range(n):
+                touching = _floor_bodies(sim.model, sim.full_qpos(i))
+                assert {b for b, on in zip(sim.layout.body_names, flags[i].tolist()) if on} == touching, i
+                down += bool(touching - {"right_foot", "left_foot"})
+            return down
+
+        assert check() >= 4  # the test means something: several lie on the floor
+        for _ in range(3):
+            sim.step(torch.zeros(n, 31))
+        sim.restore_physics_state(saved)
+        check()
+
+
 def test_world_angular_velocity():
     with make_simulator(SimConfig(num_envs=1)) as sim:
         qpos, qvel = _standing(1, height=2.0)
