@@ -57,6 +57,25 @@ NUM_DOFS = sum(n for _, _, n in JOINT_GROUPS)
 QPOS_SIZE = 7 + NUM_DOFS
 
 
+# joints whose action noise alone fells a standing character (benchmarks/noise_standing.py)
+LOWER_BODY_JOINTS: tuple[str, ...] = (
+    "abdomen", "right_hip", "right_knee", "right_ankle", "left_hip", "left_knee", "left_ankle",
+)
+
+
+def joint_hinge_indices(joints: tuple[str, ...]) -> list[int]:
+    """Indices (hinge = qpos = action order) of the hinges of `joints` (JOINT_GROUPS names)."""
+    unknown = set(joints) - {j for j, _, _ in JOINT_GROUPS}
+    if unknown:
+        raise ValueError(f"unknown joints: {sorted(unknown)}")
+    out, start = [], 0
+    for joint, _, n in JOINT_GROUPS:
+        if joint in joints:
+            out.extend(range(start, start + n))
+        start += n
+    return out
+
+
 def hinge_names() -> tuple[str, ...]:
     """The 31 hinge names in MJCF (= qpos) order."""
     names: list[str] = []

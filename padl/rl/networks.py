@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 import torch
 from torch import Tensor, nn
 
+from padl.character.layout import LOWER_BODY_JOINTS, NUM_DOFS, joint_hinge_indices
+
 PRESETS: dict[str, tuple[int, ...]] = {
     "paper": (1024, 1024, 512),
     "cpu": (256, 256),
@@ -18,6 +20,9 @@ class NetworkConfig:
     preset: str = "cpu"
     discriminator_hidden: tuple[int, ...] = field(default_factory=lambda: (256, 256))
     log_std: float = -2.9  # initial (or fixed) log std of the actions; ASE fixes it at -2.9
+    # initial (or fixed) log std of the abdomen, hip, knee and ankle actions instead of log_std
+    # (None: log_std for every action); noise there fells a standing character, arm noise does not
+    log_std_lower_body: float | None = None
     learn_std: bool = False
     # policy and value hidden layers instead of the preset's (e.g. --set network.hidden_layers=[128,128])
     hidden_layers: tuple[int, ...] | None = None
@@ -37,6 +42,16 @@ def mlp(inputs: int, hidden: tuple[int, ...], outputs: int) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def initial_log_std(cfg: NetworkConfig, action_dim: int) -> Tensor:
+    """(action_dim,) initial (or fixed) log std of the policy's actions."""
+    log_std = torch.full((action_dim,), cfg.log_std)
+    if cfg.log_std_lower_body is not None:
+        if action_dim != NUM_DOFS:
+            raise ValueError(f"log_std_lower_body needs the character's {NUM_DOFS} actions, got {action_dim}")
+        log_std[joint_hinge_indices(LOWER_BODY_JOINTS)] = cfg.log_std_lower_body
+    return log_std
+
+
 class GaussianPolicy(nn.Module):
     """pi(a | s, g, z): a diagonal Gaussian whose mean comes from an MLP."""
 
@@ -45,7 +60,7 @@ class GaussianPolicy(nn.Module):
         self.mean = mlp(obs_dim, cfg.hidden, action_dim)
         nn.init.uniform_(self.mean[-1].weight, -0.01, 0.01)  # start near the default pose
         nn.init.zeros_(self.mean[-1].bias)
-        self.log_std = nn.Parameter(torch.full((action_dim,), cfg.log_std), requires_grad=cfg.learn_std)
+        self.log_std = nn.Parameter(initial_log_std(cfg, action_dim), requires_grad=cfg.learn_std)
 
     def distribution(self, obs: Tensor) -> torch.distributions.Normal:
         # no argument validation: ~50 us per call, and NaN actions are refused by the simulator anyway

@@ -207,7 +207,8 @@ class SkillTrainer:
         layers are copied; the first layers' goal inputs, which the source may not have,
         start at zero, so the warm-started policy first acts like the source. A slim export
         (`padl.rl.export`: policy and normaliser only) leaves the value network and the
-        discriminator at their fresh initialisation."""
+        discriminator at their fresh initialisation. A fixed action std stays this run's
+        (`network.log_std`, `network.log_std_lower_body`); a learned one is copied."""
         char, lat, goal = self.env.char_obs_size, self.env.latent_dim, self.env.goal_dim
         for name, net in (("policy", self.policy), ("value", self.value)):
             if name not in tensors:
@@ -215,6 +216,8 @@ class SkillTrainer:
             src = tensors[name]
             dst = net.state_dict()
             for key, value in src.items():
+                if key == "log_std" and not self.cfg.network.learn_std:
+                    continue  # a fixed exploration std is this run's choice, not the source's
                 if dst[key].shape == value.shape:
                     dst[key] = value.clone()
                 elif key.endswith("0.weight") and value.shape[0] == dst[key].shape[0]:

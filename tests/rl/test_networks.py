@@ -61,3 +61,19 @@ def test_hidden_layers_override_the_preset_and_survive_the_saved_config():
     assert widths == [64, 32, 3]
     assert train_config_from_saved(config_to_dict(cfg)).network.hidden == (64, 32)
     assert TrainConfig().network.hidden == PRESETS["cpu"]
+
+
+def test_lower_body_actions_can_start_with_their_own_std():
+    from padl.character.layout import hinge_names
+
+    pi = GaussianPolicy(10, 31, NetworkConfig(log_std=-2.9, log_std_lower_body=-4.6))
+    std = dict(zip(hinge_names(), pi.log_std.tolist()))
+    for hinge in ("abdomen_x", "right_hip_y", "left_knee", "right_ankle_z"):
+        assert abs(std[hinge] + 4.6) < 1e-6, hinge
+    for hinge in ("neck_x", "right_shoulder_y", "left_elbow", "right_hand_z"):
+        assert abs(std[hinge] + 2.9) < 1e-6, hinge
+    assert sum(abs(v + 4.6) < 1e-6 for v in std.values()) == 3 + 2 * (3 + 1 + 3)
+    import pytest
+
+    with pytest.raises(ValueError):
+        GaussianPolicy(10, 3, NetworkConfig(log_std_lower_body=-4.6))

@@ -172,6 +172,28 @@ def test_warm_start_a_task_policy_from_the_skill_policy(tmp_path):
     assert metrics["samples"] == 32
 
 
+def test_warm_start_keeps_this_runs_fixed_std_and_copies_a_learned_one(tmp_path):
+    from padl.rl.trainer import make_env
+
+    skill = _trained(tmp_path, "skill", 64)  # trained with the default fixed log std
+    assert torch.allclose(skill["policy"]["log_std"], torch.full((31,), -2.9))
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    for network, expect in ((NetworkConfig(discriminator_hidden=(32,), log_std=-4.6, log_std_lower_body=-5.0), None),
+                            (NetworkConfig(discriminator_hidden=(32,), log_std=-4.6, learn_std=True), -2.9)):
+        cfg = TrainConfig(task="skill", num_envs=4, samples=32, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2),
+                          network=network)
+        sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
+        with sim:
+            trainer = SkillTrainer(env, cfg)
+            before = trainer.policy.log_std.detach().clone()
+            trainer.warm_start(skill)
+        after = trainer.policy.log_std.detach()
+        if expect is None:
+            assert torch.equal(after, before) and after.min() == -5.0 and after.max() == -4.6
+        else:
+            assert torch.allclose(after, torch.full((31,), expect))
+
+
 def test_runs_saved_before_the_switches_load_with_the_rules_they_were_trained_under():
     from padl.config import config_to_dict
     from padl.env.skill_env import paper_env_config
