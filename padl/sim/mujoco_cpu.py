@@ -5,10 +5,11 @@ over a contiguous share of the environments) step their environments
 `substeps` times in C, reading and writing whole state arrays, so no Python
 runs per environment or per substep (`padl.sim.spin_pool` runs the shares).
 
-Body poses and the heading-frame observation features: after the rollouts,
-the calling thread computes them for every environment with a kinematics-only
-model holding copies of the character, one C call per `kinematics_batch`
-environments (`padl.sim.batch_kinematics`).
+Body poses and the character observation: after the rollouts, the calling
+thread computes them for every environment with a kinematics-only model
+holding copies of the character, one C call per `kinematics_batch`
+environments (`padl.sim.batch_kinematics`), straight into a float32 read-out
+buffer that `get_state` copies once and hands out as views.
 
 Contacts: the model's contact sensors, evaluated by MuJoCo at the start of the
 last substep; for a freshly reset environment, at its reset state by the small
