@@ -1,0 +1,83 @@
+"""Does a skill policy follow its clip? Pose error against the reference after
+reference-state starts.
+
+    python benchmarks/imitation_error.py RUN_DIR [RUN_DIR ...] [--seconds 1] [--num-envs 64] [--seed 0]
+
+Every episode starts from a random state of its clip (rsi_prob = 1). Each run's
+policy (mean action) and, as the baseline, the zero action (the default pose held
+by PD) drive the character for `--seconds`; at every control step the RMS over the
+31 hinges of (angle - the clip's angle at the same phase) is taken for the episodes
+still up (and, for clips that do not loop, still inside the clip). Prints one JSON
+line per run and controller: mean RMS hinge error (rad), mean root-height error (m),
+and the fraction of episodes still up at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import torch
+
+from padl.embedding.checkpoint import read_checkpoint
+from padl.embedding.space import default_checkpoint_dir
+from padl.motion.dataset import load_dataset
+from padl.motion.library import MotionLibrary
+from padl.rl.trainer import SkillTrainer, make_env, train_config_from_saved
+
+
+@torch.no_grad()
+def pose_error(run: Path, seconds: float, num_envs: int, seed: int, zero_action: bool) -> dict:
+    config, tensors, _ = read_checkpoint(run)
+    cfg = train_config_from_saved(config["train"])
+    cfg.env.rsi_prob = 1.0
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    torch.manual_seed(seed)
+    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents, num_envs=num_envs, seed=seed)
+    with sim:
+        trainer = SkillTrainer(env, cfg)
+        trainer.policy.load_state_dict(tensors["policy"])
+        trainer.obs_norm.load_state_dict(tensors["obs_norm"])
+        lib, dt = env.library, sim.control_dt
+        obs = trainer.obs
+        up = torch.ones(num_envs, dtype=torch.bool)
+        hinge_sum = height_sum = count = 0.0
+        for _ in range(round(seconds / dt)):
+            clips = env.clips.clone()
+            t = env.ref_start + (env.steps + 1).double() * dt  # the phase the step reaches
+            loop = lib.loop[clips]
+            t = torch.where(loop, torch.remainder(t, lib.duration[clips].clamp(min=1e-6)), t)
+            inside = loop | (t <= lib.duration[clips])
+            actions = (torch.zeros(num_envs, env.action_size) if zero_action
+                       else trainer.policy.distribution(trainer.obs_norm(obs)).mean)
+            step = env.step(actions)
+            up &= ~step.terminated
+            ref = lib.state(clips, t).qpos.float()
+            counted = up & inside
+            rms = (step.state.dof_pos - ref[:, 7:]).square().mean(-1).sqrt()
+            hinge_sum += float(rms[counted].sum())
+            height_sum += float((step.state.root_pos[:, 2] - ref[:, 2]).abs()[counted].sum())
+            count += int(counted.sum())
+            obs = step.obs
+    return {"run": str(run), "controller": "zero action" if zero_action else "policy",
+            "rms_hinge_error_rad": round(hinge_sum / max(count, 1), 4),
+            "root_height_error_m": round(height_sum / max(count, 1), 4),
+            "still_up": round(float(up.float().mean()), 4)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("runs", nargs="+", type=Path)
+    parser.add_argument("--seconds", type=float, default=1.0)
+    parser.add_argument("--num-envs", type=int, default=64)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    print(json.dumps(pose_error(args.runs[0], args.seconds, args.num_envs, args.seed, zero_action=True)))
+    for run in args.runs:
+        print(json.dumps(pose_error(run, args.seconds, args.num_envs, args.seed, zero_action=False)))
+
+
+if __name__ == "__main__":
+    main()
