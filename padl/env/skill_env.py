@@ -119,6 +119,12 @@ class SkillEnv:
         active = self.tracked & (loop | (t <= duration))
         return torch.exp(-self.config.track_scale * err) * active.float()
 
+    def fallen(self, state: SimState, clips: Tensor) -> Tensor:
+        """(N,) bool: the episode-ending fall test of `state` for environments playing `clips`."""
+        return compute_fallen(state.root_pos[:, 2], state.body_contact, self._non_foot,
+                              self._clip_fall_height[clips], self.config.fall_on_contact,
+                              state.body_pos[..., 2], self.config.fall_contact_height)
+
     def _policy_obs(self, char_obs: Tensor, state: SimState) -> Tensor:
         return torch.cat((char_obs, self.task.goal_features(state), self.clip_latents[self.clips]), dim=-1)
 
@@ -151,9 +157,7 @@ class SkillEnv:
         state = self.sim.get_state()
         next_obs = observe_state(state, self.obs_indices)
         self.steps += 1
-        fell = compute_fallen(state.root_pos[:, 2], state.body_contact, self._non_foot,
-                              self._clip_fall_height[clips], self.config.fall_on_contact,
-                              state.body_pos[..., 2], self.config.fall_contact_height)
+        fell = self.fallen(state, clips)
         unstable = physics_restarted(state)
         terminated = fell | self.task.terminate(state) | unstable
         truncated = (self.steps >= self.max_steps) & ~terminated

@@ -1,0 +1,107 @@
+"""What does a run's discriminator reward? Skill reward of demo transitions, of
+simulated motion that follows the clip, and of the policy's own.
+
+    python benchmarks/discriminator_check.py RUN_DIR [--seconds 1] [--num-envs 64] [--seed 0]
+
+64 environments start from random states of their clips (rsi_prob = 1). With z =
+each environment's clip, the run's discriminator scores (r_skill = -log(1 - D)):
+  - demo, own clip: transitions of that clip (the discriminator's positives);
+  - demo, other clip: transitions of another clip (negatives);
+  - PD toward the reference: simulated control steps whose PD targets are the clip's
+    next pose (open-loop tracking: simulated, not kinematic, motion that follows the
+    clip until it falls), mean over the first step and over `--seconds`;
+  - policy: the policy's mean action from the same states, likewise.
+Means over `--seconds` count the steps of episodes still up (and inside their clip,
+for clips that do not loop). If "PD toward the reference" scores like the demo, the
+discriminator does not tell simulated from kinematic motion, and a low policy score
+is the policy's motion.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import torch
+
+from padl.embedding.checkpoint import read_checkpoint
+from padl.embedding.space import default_checkpoint_dir
+from padl.env.observations import observe_state
+from padl.motion.dataset import load_dataset
+from padl.motion.library import MotionLibrary
+from padl.rl.discriminator import skill_reward
+from padl.rl.trainer import SkillTrainer, make_env, train_config_from_saved
+
+
+@torch.no_grad()
+def check(run: Path, seconds: float, num_envs: int, seed: int) -> dict:
+    config, tensors, _ = read_checkpoint(run)
+    cfg = train_config_from_saved(config["train"])
+    cfg.env.rsi_prob = 1.0
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    torch.manual_seed(seed)
+    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents, num_envs=num_envs, seed=seed)
+    with sim:
+        trainer = SkillTrainer(env, cfg)
+        for name, module in (("policy", trainer.policy), ("discriminator", trainer.disc),
+                             ("obs_norm", trainer.obs_norm), ("disc_norm", trainer.disc_norm)):
+            module.load_state_dict(tensors[name])
+
+        def score(s, s2, z) -> float:
+            return round(float(skill_reward(trainer.disc(trainer.disc_norm(s), trainer.disc_norm(s2), z)).mean()), 4)
+
+        lib, dt = env.library, sim.control_dt
+        clips = env.clips.clone()
+        z = env.clip_latents[clips]
+        out = {"run": str(run), "demo_own_clip": score(*lib.sample_demo_transitions(clips, dt, env.generator), z)}
+        other = (clips + torch.randint(1, lib.num_clips, clips.shape, generator=env.generator)) % lib.num_clips
+        out["demo_other_clip"] = score(*lib.sample_demo_transitions(other, dt, env.generator), z)
+        saved = sim.save_physics_state()
+        for name in ("pd_toward_reference", "policy"):
+            sim.restore_physics_state(saved)
+            env.steps.zero_()
+            obs = env._policy_obs(observe_state(sim.get_state(), env.obs_indices), sim.get_state())
+            up = torch.ones(len(clips), dtype=torch.bool)
+            first, total, count = 0.0, 0.0, 0
+            for k in range(round(seconds / dt)):
+                t = env.ref_start + (k + 1) * dt
+                loop = lib.loop[clips]
+                inside = loop | (t <= lib.duration[clips])
+                t = torch.where(loop, torch.remainder(t, lib.duration[clips].clamp(min=1e-6)),
+                                torch.minimum(t, lib.duration[clips]))
+                if name == "policy":
+                    step = env.step(trainer.policy.distribution(trainer.obs_norm(obs)).mean)
+                    s, s2, fell, obs = step.char_obs_prev, step.char_obs_next, step.terminated, step.obs
+                else:
+                    s = observe_state(sim.get_state(), env.obs_indices)
+                    sim.step(lib.state(clips, t).qpos[:, 7:].float())
+                    state = sim.get_state()
+                    s2 = observe_state(state, env.obs_indices)
+                    fell = env.fallen(state, clips)
+                r = skill_reward(trainer.disc(trainer.disc_norm(s), trainer.disc_norm(s2), z))
+                if k == 0:
+                    first = float(r.mean())
+                up &= ~fell
+                counted = up & inside
+                total += float(r[counted].sum())
+                count += int(counted.sum())
+            out[name] = round(first, 4)
+            out[f"{name}_{seconds:g}s"] = round(total / max(count, 1), 4)
+            out[f"{name}_up_{seconds:g}s"] = round(float(up.float().mean()), 4)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("run", type=Path)
+    parser.add_argument("--seconds", type=float, default=1.0)
+    parser.add_argument("--num-envs", type=int, default=64)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    print(json.dumps(check(args.run, args.seconds, args.num_envs, args.seed)))
+
+
+if __name__ == "__main__":
+    main()
