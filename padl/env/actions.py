@@ -20,7 +20,7 @@ import torch
 from torch import Tensor
 
 from padl.character.layout import CharacterLayout
-from padl.character.rotations import exp_map_to_quat, quat_to_xyz_hinges
+from padl.character.rotations import exp_map_to_quat, quat_to_exp_map, quat_to_xyz_hinges, xyz_hinges_to_quat
 
 
 @dataclass(frozen=True)
@@ -80,3 +80,14 @@ def action_to_pd_targets(actions: Tensor, mapping: ActionMapping) -> Tensor:
         actions.dtype
     ) * actions[:, mapping.one_dof]
     return torch.clamp(targets, mapping.low.to(actions.dtype), mapping.high.to(actions.dtype))
+
+
+def pd_targets_to_actions(targets: Tensor, mapping: ActionMapping) -> Tensor:
+    """The inverse of `action_to_pd_targets` for targets inside the joint ranges:
+    (N, 31) hinge angles -> (N, 31) actions that map back onto them."""
+    actions = torch.empty_like(targets)
+    exp_map = quat_to_exp_map(xyz_hinges_to_quat(targets[:, mapping.three_dof]))
+    actions[:, mapping.three_dof] = exp_map / mapping.exp_scale[None, :, None].to(targets.dtype)
+    actions[:, mapping.one_dof] = (targets[:, mapping.one_dof] - mapping.one_mid.to(targets.dtype)) / mapping.one_scale.to(
+        targets.dtype)
+    return actions

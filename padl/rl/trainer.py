@@ -18,6 +18,7 @@ import torch
 from torch import Tensor
 
 from padl.config import config_to_dict
+from padl.errors import PadlError
 from padl.embedding.checkpoint import write_checkpoint
 from padl.env.skill_env import SkillEnv, SkillEnvConfig, paper_env_config
 from padl.rl.discriminator import JointDiscriminator, discriminator_loss, skill_reward
@@ -49,6 +50,10 @@ class PPOConfig:
     # linearly from track_weight to 0 over track_anneal_samples; 0 = off (the paper's choice)
     track_weight: float = 0.0
     track_anneal_samples: int = 2_000_000
+    # reference-action warm-up (padl.rl.pretrain): epochs of fitting the policy mean to the
+    # clips' next-pose actions before PPO, skill task only; 0 = off (the paper's choice)
+    bc_epochs: int = 0
+    bc_lr: float = 1e-3
 
 
 @dataclass
@@ -135,6 +140,16 @@ class SkillTrainer:
                 "adv": flat(adv), "ret": flat(ret), "s": s, "s2": s2, "z": z, "clips": flat(out["clips"]),
                 "reward": r_skill, "task_reward": out["task_reward"], "track_reward": out["track_reward"],
                 "physics_restarts": restarts}
+
+    def pretrain_reference_actions(self) -> dict[str, float]:
+        """Fit the policy mean to the clips' reference actions (`padl.rl.pretrain`)."""
+        from padl.rl.pretrain import fit_policy_mean, reference_actions
+
+        if self.env.goal_dim:
+            raise PadlError("ppo.bc_epochs works for the skill task only (its policy sees no goal)")
+        inputs, actions = reference_actions(self.env.library, self.env.actions, self.env.clip_latents,
+                                            self.env.sim.control_dt)
+        return fit_policy_mean(self.policy, self.obs_norm, inputs, actions, self.cfg.ppo.bc_epochs, self.cfg.ppo.bc_lr)
 
     def track_weight(self) -> float:
         p = self.cfg.ppo
@@ -316,12 +331,17 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
 
     trainer = SkillTrainer(env, cfg)
     history: list[dict] = []
+    extra: dict = {}
     if resume:
         _, tensors, saved = read_checkpoint(out)
         trainer.restore(tensors)
         history = list(saved.get("history", []))
-    elif init is not None:
-        trainer.warm_start(init)
+        extra = {k: saved[k] for k in ("reference_action_fit",) if k in saved}
+    else:
+        if init is not None:
+            trainer.warm_start(init)
+        if cfg.ppo.bc_epochs > 0:
+            extra["reference_action_fit"] = trainer.pretrain_reference_actions()
     from torch.utils.tensorboard import SummaryWriter
 
     start = last_save = time.perf_counter()
@@ -352,14 +372,14 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
         bar.set_postfix(r_skill=row["skill_reward"], r_task=row["task_reward"], lam=row["task_weight"], ep=row["episode_steps"],
                         sps=int((trainer.samples - first) / (time.perf_counter() - start)))
         if time.perf_counter() - last_save > 300:
-            trainer.save(out, {"history": history})
+            trainer.save(out, {"history": history, **extra})
             last_save = time.perf_counter()
     torch.set_num_threads(1)
     bar.close()
     writer.close()
     wall = time.perf_counter() - start
     metrics = {"samples": trainer.samples, "wall_s": round(wall, 1),
-               "samples_per_s": round((trainer.samples - first) / wall, 1), "history": history}
+               "samples_per_s": round((trainer.samples - first) / wall, 1), **extra, "history": history}
     trainer.save(out, metrics)
     (out / "history.jsonl").write_text("".join(json.dumps(r) + "\n" for r in history))
     return metrics

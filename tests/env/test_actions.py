@@ -84,3 +84,19 @@ def test_default_pose_offset_keeps_hinges_straight_at_zero_and_reaches_the_large
         pass
     else:
         raise AssertionError("an unknown offset must be refused")
+
+
+def test_pd_targets_to_actions_inverts_the_mapping_inside_the_ranges():
+    from padl.env.actions import pd_targets_to_actions
+
+    g = torch.Generator().manual_seed(0)
+    for offset in ("mid_range", "default_pose"):
+        mapping = make_action_mapping(LAYOUT, offset)
+        low, high = mapping.low.double(), mapping.high.double()
+        # inside the ranges, away from the x-y-z decomposition's gimbal-lock branch switch
+        targets = low + (high - low) * (0.05 + 0.9 * torch.rand(64, 31, generator=g, dtype=torch.float64))
+        targets[:, mapping.three_dof[:, 1]] = targets[:, mapping.three_dof[:, 1]].clamp(-1.3, 1.3)
+        actions = pd_targets_to_actions(targets, mapping)
+        assert torch.allclose(action_to_pd_targets(actions, mapping), targets, atol=1e-9)
+    zero = pd_targets_to_actions(torch.zeros(1, 31, dtype=torch.float64), make_action_mapping(LAYOUT, "default_pose"))
+    assert torch.allclose(zero, torch.zeros(1, 31, dtype=torch.float64), atol=1e-12)

@@ -219,3 +219,21 @@ def test_init_refuses_a_source_with_another_action_offset(tmp_path, capsys):
                  str(tmp_path / "a"), "--set", "env.action_offset=mid_range", *base]) == 2
     assert "env.action_offset=default_pose" in capsys.readouterr().err
     assert not (tmp_path / "c").exists()
+
+
+def test_reference_action_warm_up_runs_before_ppo_and_is_refused_for_goal_tasks(tmp_path, capsys):
+    import json
+
+    from padl.cli import main
+
+    base = ["--num-envs", "4", "--samples", "32", "--set", "ppo.horizon=8", "--set", "ppo.bc_epochs=3", "--json"]
+    assert main(["train", "--task", "skill", "--out", str(tmp_path / "a"), *base]) == 0
+    printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    fit = printed["reference_action_fit"]
+    assert fit["epochs"] == 3 and fit["frames"] > 1000 and fit["mse_after"] < fit["mse_before"]
+    saved = read_checkpoint(tmp_path / "a")[2]
+    assert saved["reference_action_fit"] == fit
+    assert main(["train", "--task", "facing", "--out", str(tmp_path / "b"), *base]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("padl: error:") and "skill task only" in err[-1]
+    assert not (tmp_path / "b").exists()
