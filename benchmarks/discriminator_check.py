@@ -25,29 +25,15 @@ from pathlib import Path
 
 import torch
 
-from padl.embedding.checkpoint import read_checkpoint
-from padl.embedding.space import default_checkpoint_dir
 from padl.env.observations import observe_state
-from padl.motion.dataset import load_dataset
-from padl.motion.library import MotionLibrary
 from padl.rl.discriminator import skill_reward
-from padl.rl.trainer import SkillTrainer, make_env, train_config_from_saved
+from padl.rl.evaluate import open_trained_run
 
 
 @torch.no_grad()
 def check(run: Path, seconds: float, num_envs: int, seed: int) -> dict:
-    config, tensors, _ = read_checkpoint(run)
-    cfg = train_config_from_saved(config["train"])
-    cfg.env.rsi_prob = 1.0
-    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
-    torch.manual_seed(seed)
-    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents, num_envs=num_envs, seed=seed)
+    sim, env, trainer = open_trained_run(run, num_envs, seed, rsi_prob=1.0)
     with sim:
-        trainer = SkillTrainer(env, cfg)
-        for name, module in (("policy", trainer.policy), ("discriminator", trainer.disc),
-                             ("obs_norm", trainer.obs_norm), ("disc_norm", trainer.disc_norm)):
-            module.load_state_dict(tensors[name])
-
         def score(s, s2, z) -> float:
             return round(float(skill_reward(trainer.disc(trainer.disc_norm(s), trainer.disc_norm(s2), z)).mean()), 4)
 

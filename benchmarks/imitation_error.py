@@ -20,25 +20,13 @@ from pathlib import Path
 
 import torch
 
-from padl.embedding.checkpoint import read_checkpoint
-from padl.embedding.space import default_checkpoint_dir
-from padl.motion.dataset import load_dataset
-from padl.motion.library import MotionLibrary
-from padl.rl.trainer import SkillTrainer, make_env, train_config_from_saved
+from padl.rl.evaluate import open_trained_run
 
 
 @torch.no_grad()
 def pose_error(run: Path, seconds: float, num_envs: int, seed: int, zero_action: bool) -> dict:
-    config, tensors, _ = read_checkpoint(run)
-    cfg = train_config_from_saved(config["train"])
-    cfg.env.rsi_prob = 1.0
-    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
-    torch.manual_seed(seed)
-    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents, num_envs=num_envs, seed=seed)
+    sim, env, trainer = open_trained_run(run, num_envs, seed, rsi_prob=1.0)
     with sim:
-        trainer = SkillTrainer(env, cfg)
-        trainer.policy.load_state_dict(tensors["policy"])
-        trainer.obs_norm.load_state_dict(tensors["obs_norm"])
         lib, dt = env.library, sim.control_dt
         obs = trainer.obs
         up = torch.ones(num_envs, dtype=torch.bool)

@@ -15,6 +15,26 @@ from padl.rl.discriminator import skill_reward
 from padl.rl.trainer import SkillTrainer, make_env, train_config_from_saved
 
 
+def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: float | None = None):
+    """A training run's environment and trainer with its policy, discriminator and normalisers
+    loaded (value and optimisers fresh), for measurements. `rsi_prob` overrides the run's
+    share of reference-state starts. -> (sim, env, trainer); close `sim` when done."""
+    config, tensors, _ = read_checkpoint(checkpoint)
+    if "train" not in config:
+        raise PadlError(f"{checkpoint}: not a policy checkpoint")
+    cfg = train_config_from_saved(config["train"])
+    if rsi_prob is not None:
+        cfg.env.rsi_prob = rsi_prob
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    torch.manual_seed(seed)
+    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents, num_envs=num_envs, seed=seed)
+    trainer = SkillTrainer(env, cfg)
+    for name, module in (("policy", trainer.policy), ("discriminator", trainer.disc),
+                         ("obs_norm", trainer.obs_norm), ("disc_norm", trainer.disc_norm)):
+        module.load_state_dict(tensors[name])
+    return sim, env, trainer
+
+
 @torch.no_grad()
 def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding: Path | None = None,
                   dataset: Path | None = None) -> dict:

@@ -237,3 +237,16 @@ def test_reference_action_warm_up_runs_before_ppo_and_is_refused_for_goal_tasks(
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("padl: error:") and "skill task only" in err[-1]
     assert not (tmp_path / "b").exists()
+
+
+def test_open_trained_run_loads_the_runs_networks_and_overrides_the_starts(tmp_path):
+    from padl.rl.evaluate import open_trained_run
+
+    saved = _trained(tmp_path, "run", 32)
+    sim, env, trainer = open_trained_run(tmp_path / "run", num_envs=3, rsi_prob=1.0)
+    with sim:
+        assert env.num_envs == 3 and env.config.rsi_prob == 1.0
+        for name, module in (("policy", trainer.policy), ("discriminator", trainer.disc), ("obs_norm", trainer.obs_norm)):
+            for key, value in module.state_dict().items():
+                assert torch.equal(value, saved[name][key]), (name, key)
+        assert bool(env.tracked.all())  # every episode started from its clip
