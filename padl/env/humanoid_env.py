@@ -74,7 +74,6 @@ class HumanoidEnv:
         self.action_size = self.actions.size
         self._non_foot = non_foot_mask(sim.layout)
         self._standing = torch.as_tensor(default_qpos(self.config.standing_height), dtype=torch.float64)
-        self._at_rest = torch.zeros(self.num_envs, QPOS_SIZE - 1, dtype=torch.float64)  # qvel of a reset
 
     def reset(self, env_ids: Tensor | None = None) -> Tensor:
         """Put environments (default: all) back to the standing pose; returns all observations."""
@@ -85,7 +84,7 @@ class HumanoidEnv:
 
     def _reset_standing(self, env_ids: Tensor) -> None:
         m = env_ids.numel()
-        self.sim.reset(env_ids, self._standing.expand(m, QPOS_SIZE), self._at_rest[:m])
+        self.sim.reset(env_ids, self._standing.expand(m, QPOS_SIZE), torch.zeros(m, QPOS_SIZE - 1, dtype=torch.float64))
 
     @torch.no_grad()
     def step(self, actions: Tensor) -> StepResult:

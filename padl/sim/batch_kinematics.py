@@ -10,9 +10,8 @@ final frame: the root's axes and the key points relative to the heading body
 (the heading frame of `padl.env.observations`), and each joint's axes in its
 parent body's frame; a few numpy copies lay them out as the character
 observation (`padl.env.observations`), and only the root's velocities are
-rotated in numpy. Few numpy
-operations matter here: this runs right after the physics, when every
-interpreter call costs several times its usual time.
+rotated in numpy. Few numpy operations matter here: this runs right after the
+physics, when every interpreter call costs several times its usual time.
 """
 
 from __future__ import annotations

@@ -122,8 +122,8 @@ class MujocoCpuSimulator(Simulator):
             at += w
         self._readout = np.zeros((n, at), dtype=np.float32)
         self._readout_block_views = self._readout_views(self._readout)
-        self._reset_block = np.zeros_like(self._readout)  # rows of environments being reset
-        self._reset_block_views = self._readout_views(self._reset_block)
+        if not all(np.shares_memory(v, self._readout) for v in self._readout_block_views):
+            raise RuntimeError("read-out views must share the buffer")
         self._no_objects = (np.zeros((n, 0, 3), np.float32), np.zeros((n, 0, 4), np.float32),
                             np.zeros((n, 0, 3), np.float32), np.zeros((n, 0, 3), np.float32))
 
@@ -188,11 +188,8 @@ class MujocoCpuSimulator(Simulator):
         """Body positions, body quaternions, root angular velocity and observation columns of
         read-out rows `out` (views)."""
         c, m, nb = self._cols, len(out), len(BODY_NAMES)
-        views = (out[:, c["xpos"]].reshape(m, nb, 3), out[:, c["xquat"]].reshape(m, nb, 4), out[:, c["ang"]],
-                 out[:, c["obs"]])
-        if not all(np.shares_memory(v, out) for v in views):
-            raise RuntimeError("read-out views must share the buffer")
-        return views
+        return (out[:, c["xpos"]].reshape(m, nb, 3), out[:, c["xquat"]].reshape(m, nb, 4), out[:, c["ang"]],
+                out[:, c["obs"]])
 
     # --- resets and read-out ----------------------------------------------------
     def _reset_envs(self, env_ids, qpos, qvel, object_qpos, object_qvel) -> None:
@@ -212,8 +209,8 @@ class MujocoCpuSimulator(Simulator):
             rows[:, self._obj_v_cols] = _numpy(object_qvel).reshape(len(ids), -1)
         self._state[ids] = rows
         self._unstable[ids] = False
-        block = self._reset_block[: len(ids)]
-        self._fill_readout(rows, block, tuple(v[: len(ids)] for v in self._reset_block_views), self._reset_kinematics)
+        block = np.empty((len(ids), self._readout.shape[1]), dtype=self._readout.dtype)  # the reset rows' read-out
+        self._fill_readout(rows, block, self._readout_views(block), self._reset_kinematics)
         self._readout[ids] = block
 
     def _read_state(self) -> SimState:

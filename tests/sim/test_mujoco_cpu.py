@@ -321,3 +321,16 @@ def test_sword_and_shield_hit_floor_and_blocks_but_not_their_own_body():
         assert collide(prop, "floor") and collide(prop, "block_red")
         assert not collide(prop, "right_thigh") and not collide(prop, "torso")
     assert collide("right_hand", "right_thigh") and collide("pelvis", "floor")
+
+
+def test_reset_with_repeated_ids_keeps_the_last_row_and_its_read_out():
+    """More reset rows than environments (an id repeated): like numpy's fancy assignment,
+    the last row for an id wins, in the state and in what get_state reports."""
+    with make_simulator(SimConfig(num_envs=2)) as sim:
+        qpos, qvel = _standing(3)
+        qpos[:, 0] = torch.tensor([0.5, 1.0, 2.0], dtype=torch.float64)
+        sim.reset(torch.tensor([0, 1, 1]), qpos, qvel)
+        st = sim.get_state()
+        assert torch.allclose(st.root_pos[:, 0], torch.tensor([0.5, 2.0]))
+        assert torch.allclose(st.body_pos[:, 0, 0], torch.tensor([0.5, 2.0]))
+        assert sim.full_qpos(1)[0] == 2.0
