@@ -15,23 +15,33 @@ from padl.rl.discriminator import skill_reward
 from padl.rl.trainer import SkillTrainer, make_env, train_config_from_saved
 
 
-def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: float | None = None):
-    """A training run's environment and trainer with its policy, discriminator and normalisers
-    loaded (value and optimisers fresh), for measurements. `rsi_prob` overrides the run's
-    share of reference-state starts. -> (sim, env, trainer); close `sim` when done."""
+def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: float | None = None,
+                     embedding: Path | None = None, dataset: Path | None = None):
+    """A training run's environment and trainer with its policy, discriminator, normalisers and
+    task weight loaded (value and optimisers fresh), for evaluation and measurements.
+    `rsi_prob` overrides the run's share of reference-state starts. -> (sim, env, trainer);
+    close `sim` when done."""
     config, tensors, _ = read_checkpoint(checkpoint)
     if "train" not in config:
         raise PadlError(f"{checkpoint}: not a policy checkpoint")
+    missing = [k for k in ("policy", "discriminator", "obs_norm", "disc_norm", "task_weight") if k not in tensors]
+    if missing:  # e.g. a slim export (padl.rl.export): the returns need the run's discriminator
+        raise PadlError(f"{checkpoint}: lacks {', '.join(missing)} (a slim policy export?); evaluate the full training run")
     cfg = train_config_from_saved(config["train"])
     if rsi_prob is not None:
         cfg.env.rsi_prob = rsi_prob
-    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    latents = read_checkpoint(embedding or default_checkpoint_dir())[1]["clip_latents"]
     torch.manual_seed(seed)
-    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents, num_envs=num_envs, seed=seed)
-    trainer = SkillTrainer(env, cfg)
-    for name, module in (("policy", trainer.policy), ("discriminator", trainer.disc),
-                         ("obs_norm", trainer.obs_norm), ("disc_norm", trainer.disc_norm)):
-        module.load_state_dict(tensors[name])
+    sim, env = make_env(cfg, MotionLibrary(load_dataset(dataset)), latents, num_envs=num_envs, seed=seed)
+    try:
+        trainer = SkillTrainer(env, cfg)
+        for name, module in (("policy", trainer.policy), ("discriminator", trainer.disc),
+                             ("obs_norm", trainer.obs_norm), ("disc_norm", trainer.disc_norm)):
+            module.load_state_dict(tensors[name])
+        trainer.task_weight = float(tensors["task_weight"])
+    except BaseException:
+        sim.close()
+        raise
     return sim, env, trainer
 
 
@@ -41,24 +51,10 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
     """Run the policy's mean action for `episodes` episodes on up to 32 parallel environments.
     Success: skill = no fall; facing = heading error < 15 degrees at the episode's end;
     location = pelvis within 1 m of the target at any time; strike = the block tipped."""
-    config, tensors, _ = read_checkpoint(checkpoint)
-    if "train" not in config:
-        raise PadlError(f"{checkpoint}: not a policy checkpoint")
-    missing = [k for k in ("policy", "discriminator", "obs_norm", "disc_norm", "task_weight") if k not in tensors]
-    if missing:  # e.g. a slim export (padl.rl.export): the returns need the run's discriminator
-        raise PadlError(f"{checkpoint}: lacks {', '.join(missing)} (a slim policy export?); evaluate the full training run")
-    cfg = train_config_from_saved(config["train"])
-    latents = read_checkpoint(embedding or default_checkpoint_dir())[1]["clip_latents"]
-    library = MotionLibrary(load_dataset(dataset))
     n = min(episodes, 32)
-    torch.manual_seed(seed)
-    sim, env = make_env(cfg, library, latents, num_envs=n, seed=seed)
+    sim, env, trainer = open_trained_run(checkpoint, n, seed, embedding=embedding, dataset=dataset)
+    cfg = trainer.cfg
     with sim:
-        trainer = SkillTrainer(env, cfg)
-        for name, module in (("policy", trainer.policy), ("discriminator", trainer.disc),
-                             ("obs_norm", trainer.obs_norm), ("disc_norm", trainer.disc_norm)):
-            module.load_state_dict(tensors[name])
-        trainer.task_weight = float(tensors["task_weight"])
         done_returns, done_lengths, falls, successes = [], [], [], []
         while len(done_returns) < episodes:
             # one round: every environment's next episode counts once, however long it runs
