@@ -1,9 +1,18 @@
-"""PPO pieces as pure functions: GAE and the clipped losses."""
+"""PPO pieces as pure functions: the per-step reward, GAE and the clipped losses."""
 
 from __future__ import annotations
 
 import torch
 from torch import Tensor
+
+
+def step_reward(skill: Tensor, task: Tensor, task_weight: float, track: Tensor, track_weight: float,
+                fell: Tensor, unstable: Tensor, alive_bonus: float = 0.0) -> Tensor:
+    """r = r_skill + lambda r_task + w_track r_track + alive_bonus on every step that did not fall;
+    0 on a step the physics engine restarted (it describes MuJoCo's default state, not the
+    policy's motion). All (T, N); fell and unstable bool."""
+    reward = skill + task_weight * task + track_weight * track + alive_bonus * (~fell).to(skill.dtype)
+    return reward * (~unstable).to(skill.dtype)
 
 
 def compute_gae(rewards: Tensor, values: Tensor, dones: Tensor, next_values: Tensor,

@@ -26,7 +26,7 @@ from padl.rl.networks import PRESETS, GaussianPolicy, NetworkConfig, ValueNet
 from padl.rl.normalizer import RunningNormalizer
 from padl.env.tasks.rewards import update_task_weight
 from padl.env.tasks.tasks import make_task
-from padl.rl.ppo_math import compute_gae, ppo_policy_loss, value_loss
+from padl.rl.ppo_math import compute_gae, ppo_policy_loss, step_reward, value_loss
 
 
 @dataclass
@@ -54,6 +54,8 @@ class PPOConfig:
     # clips' next-pose actions before PPO, skill task only; 0 = off (the paper's choice)
     bc_epochs: int = 0
     bc_lr: float = 1e-3
+    # a constant reward on every control step that does not end in a fall; 0 = off (the paper's choice)
+    alive_bonus: float = 0.0
 
 
 @dataclass
@@ -95,7 +97,7 @@ class SkillTrainer:
         env, h = self.env, self.cfg.ppo.horizon
         buf: dict[str, list[Tensor]] = {k: [] for k in
                                         ("obs", "actions", "logp", "values", "next_values", "s", "s2", "z", "clips", "done",
-                                         "task_reward", "track_reward", "unstable")}
+                                         "task_reward", "track_reward", "fell", "unstable")}
         restarts = 0
         for _ in range(h):
             self.obs_norm.update(self.obs)
@@ -117,6 +119,7 @@ class SkillTrainer:
             buf["done"].append(step.terminated)  # truncations bootstrap from next_values
             buf["task_reward"].append(step.task_reward)
             buf["track_reward"].append(step.track_reward)
+            buf["fell"].append(step.fell)
             buf["unstable"].append(step.unstable)
             restarts += int(step.unstable.sum())
             self.episode_len += 1
@@ -129,10 +132,9 @@ class SkillTrainer:
         s, s2, z = flat(out["s"]), flat(out["s2"]), flat(out["z"])
         self.disc_norm.update(s)
         r_skill = skill_reward(self.disc(self.disc_norm(s), self.disc_norm(s2), z)).view(h, -1)
-        # a step the physics engine restarted describes MuJoCo's default state, not the policy's motion
-        ok = (~out["unstable"]).float()
         self.last_track_weight = self.track_weight()
-        reward = (r_skill + self.task_weight * out["task_reward"] + self.last_track_weight * out["track_reward"]) * ok
+        reward = step_reward(r_skill, out["task_reward"], self.task_weight, out["track_reward"], self.last_track_weight,
+                             out["fell"], out["unstable"], self.cfg.ppo.alive_bonus)
         adv, ret = compute_gae(reward, out["values"], out["done"].float(), out["next_values"],
                                self.cfg.ppo.gamma, self.cfg.ppo.lam)
         self.samples += h * env.num_envs

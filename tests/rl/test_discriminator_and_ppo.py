@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from padl.rl.discriminator import JointDiscriminator, discriminator_loss, skill_reward
-from padl.rl.ppo_math import compute_gae, ppo_policy_loss, value_loss
+from padl.rl.ppo_math import compute_gae, ppo_policy_loss, step_reward, value_loss
 
 
 def test_discriminator_loss_terms_on_known_logits():
@@ -78,3 +78,15 @@ def test_ppo_losses_by_hand():
     # min(1.5*1, 1.2*1) = 1.2; min(0.5*-2, 0.8*-2) = -1.6; 3
     assert loss.item() == pytest.approx(-(1.2 - 1.6 + 3.0) / 3)
     assert value_loss(torch.tensor([1.0, 2.0]), torch.tensor([0.0, 4.0])).item() == pytest.approx(0.5 * (1 + 4) / 2)
+
+
+def test_step_reward_by_hand():
+    skill = torch.tensor([[0.2, 0.5, 0.1]])
+    task = torch.tensor([[1.0, 0.0, 0.4]])
+    track = torch.tensor([[0.5, 0.5, 0.0]])
+    fell = torch.tensor([[False, True, False]])
+    unstable = torch.tensor([[False, False, True]])
+    r = step_reward(skill, task, 2.0, track, 0.1, fell, unstable, alive_bonus=0.3)
+    # 0.2 + 2 + 0.05 + 0.3; a fall earns no bonus: 0.5 + 0 + 0.05; a physics restart earns nothing
+    assert torch.allclose(r, torch.tensor([[2.55, 0.55, 0.0]]))
+    assert torch.allclose(step_reward(skill, task, 2.0, track, 0.1, fell, unstable), torch.tensor([[2.25, 0.55, 0.0]]))
