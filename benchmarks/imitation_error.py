@@ -1,7 +1,7 @@
 """Does a skill policy follow its clip? Pose error against the reference after
 reference-state starts.
 
-    python benchmarks/imitation_error.py RUN_DIR [RUN_DIR ...] [--seconds 1] [--num-envs 64] [--seed 0]
+    python benchmarks/imitation_error.py RUN_DIR [RUN_DIR ...] [--seconds 1] [--num-envs 64] [--seed 0] [--per-clip]
 
 Every episode starts from a random state of its clip (rsi_prob = 1). Each run's
 policy (mean action) and, as the baseline, the zero action (the default pose held
@@ -9,7 +9,8 @@ by PD) drive the character for `--seconds`; at every control step the RMS over t
 31 hinges of (angle - the clip's angle at the same phase) is taken for the episodes
 still up (and, for clips that do not loop, still inside the clip). Prints one JSON
 line per run and controller: mean RMS hinge error (rad), mean root-height error (m),
-and the fraction of episodes still up at the end.
+and the fraction of episodes still up at the end; `--per-clip` adds both per clip
+(`per_clip`: clip name -> [episodes, still up, RMS hinge error]).
 """
 
 from __future__ import annotations
@@ -24,13 +25,15 @@ from padl.rl.evaluate import open_trained_run
 
 
 @torch.no_grad()
-def pose_error(run: Path, seconds: float, num_envs: int, seed: int, zero_action: bool) -> dict:
+def pose_error(run: Path, seconds: float, num_envs: int, seed: int, zero_action: bool, per_clip: bool = False) -> dict:
     sim, env, trainer = open_trained_run(run, num_envs, seed, rsi_prob=1.0)
     with sim:
         lib, dt = env.library, sim.control_dt
         obs = trainer.obs
         up = torch.ones(num_envs, dtype=torch.bool)
         hinge_sum = height_sum = count = 0.0
+        first_clip = env.clips.clone()
+        env_hinge, env_count = torch.zeros(num_envs), torch.zeros(num_envs)
         for _ in range(round(seconds / dt)):
             clips = env.clips.clone()
             t = env.ref_start + (env.steps + 1).double() * dt  # the phase the step reaches
@@ -47,11 +50,20 @@ def pose_error(run: Path, seconds: float, num_envs: int, seed: int, zero_action:
             hinge_sum += float(rms[counted].sum())
             height_sum += float((step.state.root_pos[:, 2] - ref[:, 2]).abs()[counted].sum())
             count += int(counted.sum())
+            env_hinge += torch.where(counted, rms.float(), 0.0)
+            env_count += counted.float()
             obs = step.obs
-    return {"run": str(run), "controller": "zero action" if zero_action else "policy",
-            "rms_hinge_error_rad": round(hinge_sum / max(count, 1), 4),
-            "root_height_error_m": round(height_sum / max(count, 1), 4),
-            "still_up": round(float(up.float().mean()), 4)}
+    result = {"run": str(run), "controller": "zero action" if zero_action else "policy",
+              "rms_hinge_error_rad": round(hinge_sum / max(count, 1), 4),
+              "root_height_error_m": round(height_sum / max(count, 1), 4),
+              "still_up": round(float(up.float().mean()), 4)}
+    if per_clip:
+        result["per_clip"] = {}
+        for c in first_clip.unique().tolist():
+            rows = first_clip == c
+            result["per_clip"][lib.clip_ids[c]] = [int(rows.sum()), round(float(up[rows].float().mean()), 3),
+                                                round(float(env_hinge[rows].sum() / env_count[rows].sum().clamp(min=1)), 3)]
+    return result
 
 
 def main() -> None:
@@ -60,11 +72,12 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=1.0)
     parser.add_argument("--num-envs", type=int, default=64)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--per-clip", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    print(json.dumps(pose_error(args.runs[0], args.seconds, args.num_envs, args.seed, zero_action=True)))
+    print(json.dumps(pose_error(args.runs[0], args.seconds, args.num_envs, args.seed, True, args.per_clip)))
     for run in args.runs:
-        print(json.dumps(pose_error(run, args.seconds, args.num_envs, args.seed, zero_action=False)))
+        print(json.dumps(pose_error(run, args.seconds, args.num_envs, args.seed, False, args.per_clip)))
 
 
 if __name__ == "__main__":
