@@ -1,7 +1,7 @@
 train:
   task: facing
   num_envs: 64
-  samples: 500000
+  samples: 1000000
   seed: 0
   ppo:
     horizon: 32
@@ -21,12 +21,16 @@ train:
     task_weight_gain: 0.5
     track_weight: 0.0
     track_anneal_samples: 2000000
+    bc_epochs: 0
+    bc_lr: 0.001
+    alive_bonus: 1.0
   network:
     preset: cpu
     discriminator_hidden:
     - 256
     - 256
-    log_std: -4.6
+    log_std: -2.9
+    log_std_lower_body: -3.5
     learn_std: false
     hidden_layers: null
   env:
