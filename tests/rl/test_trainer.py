@@ -39,6 +39,21 @@ def test_tracking_reward_is_weighted_and_anneals(tmp_path):
     assert [r["track_weight"] for r in history] == [0.6, 0.3, 0.0]
 
 
+def test_alive_bonus_enters_the_returns_on_steps_that_do_not_fall():
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    returns = []
+    for bonus in (0.0, 0.5):
+        cfg = TrainConfig(num_envs=4, ppo=PPOConfig(horizon=8, alive_bonus=bonus), network=NetworkConfig(discriminator_hidden=(32,)))
+        with make_simulator(SimConfig(num_envs=4)) as sim:
+            env = SkillEnv(sim, MotionLibrary(load_dataset()), latents, cfg.env, torch.Generator().manual_seed(0))
+            batch = SkillTrainer(env, cfg).rollout()
+        returns.append(batch["ret"].view(8, 4))
+    diff = returns[1] - returns[0]  # same seeds, same rollout: only the bonus differs
+    assert diff.min() >= -1e-6 and diff.max() > 0.5
+    # the last step's return gains exactly the bonus unless it fell (no bootstrap difference: same values)
+    assert all(abs(d) < 1e-5 or abs(d - 0.5) < 1e-5 for d in diff[-1].tolist())
+
+
 def test_discriminator_reward_rises_on_the_reference_motion():
     """Training the discriminator separates real clip transitions from the policy's."""
     latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
