@@ -234,6 +234,8 @@ def _cmd_train(args: argparse.Namespace) -> None:
     out = Path(args.out)
     if args.init and args.resume:
         raise PadlError("--init starts a new run; it cannot be combined with --resume")
+    if args.set and args.resume:  # an exact resume trains under the saved config
+        raise PadlError("--set changes a run's config; it cannot be combined with --resume")
     init_config, init, _ = read_checkpoint(Path(args.init)) if args.init else (None, None, None)
     if init is not None and ("policy" not in init or "train" not in init_config):
         raise PadlError(f"{args.init}: not a policy run")
