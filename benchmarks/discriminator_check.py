@@ -34,28 +34,27 @@ from padl.rl.evaluate import open_trained_run
 def check(run: Path, seconds: float, num_envs: int, seed: int) -> dict:
     sim, env, trainer = open_trained_run(run, num_envs, seed, rsi_prob=1.0)
     with sim:
-        def score(s, s2, z) -> float:
-            return round(float(skill_reward(trainer.disc(trainer.disc_norm(s), trainer.disc_norm(s2), z)).mean()), 4)
-
         lib, dt = env.library, sim.control_dt
         clips = env.clips.clone()
         z = env.clip_latents[clips]
-        out = {"run": str(run), "demo_own_clip": score(*lib.sample_demo_transitions(clips, dt, env.generator), z)}
-        other = (clips + torch.randint(1, lib.num_clips, clips.shape, generator=env.generator)) % lib.num_clips
-        out["demo_other_clip"] = score(*lib.sample_demo_transitions(other, dt, env.generator), z)
+
+        def rewards(s, s2):
+            return skill_reward(trainer.disc(trainer.disc_norm(s), trainer.disc_norm(s2), z))
+
+        out = {"run": str(run),
+               "demo_own_clip": round(float(rewards(*lib.sample_demo_transitions(clips, dt, env.generator)).mean()), 4)}
+        other = lib.other_clips(clips, env.generator)
+        out["demo_other_clip"] = round(float(rewards(*lib.sample_demo_transitions(other, dt, env.generator)).mean()), 4)
         saved = sim.save_physics_state()
         for name in ("pd_toward_reference", "policy"):
             sim.restore_physics_state(saved)
             env.steps.zero_()
-            obs = env._policy_obs(observe_state(sim.get_state(), env.obs_indices), sim.get_state())
+            start = sim.get_state()
+            obs = env._policy_obs(observe_state(start, env.obs_indices), start)
             up = torch.ones(len(clips), dtype=torch.bool)
             first, total, count = 0.0, 0.0, 0
             for k in range(round(seconds / dt)):
-                t = env.ref_start + (k + 1) * dt
-                loop = lib.loop[clips]
-                inside = loop | (t <= lib.duration[clips])
-                t = torch.where(loop, torch.remainder(t, lib.duration[clips].clamp(min=1e-6)),
-                                torch.minimum(t, lib.duration[clips]))
+                t, inside = lib.phase(clips, env.ref_start + (k + 1) * dt)  # lib.state clamps past a clip's end
                 if name == "policy":
                     step = env.step(trainer.policy.distribution(trainer.obs_norm(obs)).mean)
                     s, s2, fell, obs = step.char_obs_prev, step.char_obs_next, step.terminated, step.obs
@@ -65,7 +64,7 @@ def check(run: Path, seconds: float, num_envs: int, seed: int) -> dict:
                     state = sim.get_state()
                     s2 = observe_state(state, env.obs_indices)
                     fell = env.fallen(state, clips)
-                r = skill_reward(trainer.disc(trainer.disc_norm(s), trainer.disc_norm(s2), z))
+                r = rewards(s, s2)
                 if k == 0:
                     first = float(r.mean())
                 up &= ~fell

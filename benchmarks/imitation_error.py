@@ -31,15 +31,12 @@ def pose_error(run: Path, seconds: float, num_envs: int, seed: int, zero_action:
         lib, dt = env.library, sim.control_dt
         obs = trainer.obs
         up = torch.ones(num_envs, dtype=torch.bool)
-        hinge_sum = height_sum = count = 0.0
         first_clip = env.clips.clone()
-        env_hinge, env_count = torch.zeros(num_envs), torch.zeros(num_envs)
+        # per environment: sums of the RMS hinge error and root-height error, and steps counted
+        hinge, height, count = (torch.zeros(num_envs, dtype=torch.float64) for _ in range(3))
         for _ in range(round(seconds / dt)):
             clips = env.clips.clone()
-            t = env.ref_start + (env.steps + 1).double() * dt  # the phase the step reaches
-            loop = lib.loop[clips]
-            t = torch.where(loop, torch.remainder(t, lib.duration[clips].clamp(min=1e-6)), t)
-            inside = loop | (t <= lib.duration[clips])
+            t, inside = lib.phase(clips, env.ref_start + (env.steps + 1).double() * dt)  # the phase the step reaches
             actions = (torch.zeros(num_envs, env.action_size) if zero_action
                        else trainer.policy.distribution(trainer.obs_norm(obs)).mean)
             step = env.step(actions)
@@ -47,22 +44,25 @@ def pose_error(run: Path, seconds: float, num_envs: int, seed: int, zero_action:
             ref = lib.state(clips, t).qpos.float()
             counted = up & inside
             rms = (step.state.dof_pos - ref[:, 7:]).square().mean(-1).sqrt()
-            hinge_sum += float(rms[counted].sum())
-            height_sum += float((step.state.root_pos[:, 2] - ref[:, 2]).abs()[counted].sum())
-            count += int(counted.sum())
-            env_hinge += torch.where(counted, rms.float(), 0.0)
-            env_count += counted.float()
+            hinge += torch.where(counted, rms.double(), 0.0)
+            height += torch.where(counted, (step.state.root_pos[:, 2] - ref[:, 2]).abs().double(), 0.0)
+            count += counted.double()
             obs = step.obs
+
+    def mean(sums: torch.Tensor, rows: torch.Tensor) -> float:
+        return float(sums[rows].sum() / count[rows].sum().clamp(min=1))
+
+    every = torch.ones(num_envs, dtype=torch.bool)
     result = {"run": str(run), "controller": "zero action" if zero_action else "policy",
-              "rms_hinge_error_rad": round(hinge_sum / max(count, 1), 4),
-              "root_height_error_m": round(height_sum / max(count, 1), 4),
+              "rms_hinge_error_rad": round(mean(hinge, every), 4),
+              "root_height_error_m": round(mean(height, every), 4),
               "still_up": round(float(up.float().mean()), 4)}
     if per_clip:
         result["per_clip"] = {}
         for c in first_clip.unique().tolist():
             rows = first_clip == c
             result["per_clip"][lib.clip_ids[c]] = [int(rows.sum()), round(float(up[rows].float().mean()), 3),
-                                                round(float(env_hinge[rows].sum() / env_count[rows].sum().clamp(min=1)), 3)]
+                                                round(mean(hinge, rows), 3)]
     return result
 
 

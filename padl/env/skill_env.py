@@ -109,14 +109,10 @@ class SkillEnv:
         """(N,) exp(-track_scale * sum (q - q_ref)^2) over the hinges, q_ref the clip's pose at
         the episode's phase (looping clips wrap); 0 for episodes not started from the clip and,
         for clips that do not loop, once the phase is past the clip's end (no pose to track)."""
-        lib = self.library
-        t = self.ref_start + steps.double() * self.sim.control_dt
-        duration = lib.duration[clips]
-        loop = lib.loop[clips]
-        t = torch.where(loop, torch.remainder(t, duration.clamp(min=1e-6)), t)
-        ref = lib.state(clips, t).qpos[:, 7:].float()
+        t, inside = self.library.phase(clips, self.ref_start + steps.double() * self.sim.control_dt)
+        ref = self.library.state(clips, t).qpos[:, 7:].float()
         err = (state.dof_pos - ref).square().sum(dim=-1)
-        active = self.tracked & (loop | (t <= duration))
+        active = self.tracked & inside
         return torch.exp(-self.config.track_scale * err) * active.float()
 
     def fallen(self, state: SimState, clips: Tensor) -> Tensor:

@@ -119,6 +119,17 @@ class MotionLibrary:
         """(n,) clip indices drawn with the dataset's weights."""
         return torch.multinomial(self.weights, n, replacement=True, generator=generator)
 
+    def other_clips(self, clips: Tensor, generator: torch.Generator | None = None) -> Tensor:
+        """(N,) for each of `clips` a different clip, uniform over the others (needs two clips)."""
+        return (clips + torch.randint(1, self.num_clips, clips.shape, generator=generator)) % self.num_clips
+
+    def phase(self, clips: Tensor, times: Tensor) -> tuple[Tensor, Tensor]:
+        """Episode times (N,) in seconds as times inside `clips` (looping clips wrap) and (N,)
+        bool: still inside the clip (always for looping clips; False past a one-shot clip's end)."""
+        duration, loop = self.duration[clips], self.loop[clips]
+        t = torch.where(loop, torch.remainder(times, duration.clamp(min=1e-6)), times)
+        return t, loop | (t <= duration)
+
     def sample_times(self, clips: Tensor, generator: torch.Generator | None = None, end_margin: float = 0.0) -> Tensor:
         """(n,) times uniform in [0, duration - end_margin] of each clip (seconds)."""
         span = (self.duration[clips] - end_margin).clamp(min=0.0)

@@ -178,7 +178,7 @@ class SkillTrainer:
                 # discriminator: real = the sample's own clip; other = a different clip with the same z
                 clips, z = batch["clips"][idx], batch["z"][idx]
                 real_s, real_s2 = lib.sample_demo_transitions(clips, dt, self.env.generator)
-                other = (clips + torch.randint(1, lib.num_clips, clips.shape, generator=self.env.generator)) % lib.num_clips
+                other = lib.other_clips(clips, self.env.generator)
                 oth_s, oth_s2 = lib.sample_demo_transitions(other, dt, self.env.generator)
                 rs = self.disc_norm(real_s).requires_grad_(True)
                 rs2 = self.disc_norm(real_s2).requires_grad_(True)

@@ -155,3 +155,19 @@ def test_reference_states_have_bounded_rates_and_start_stable_simulations():
             for _ in range(3):
                 sim.step(ref.qpos[:, 7:].float())
                 assert not sim.get_state().unstable.any()
+
+
+def test_other_clips_and_phase():
+    lib = MotionLibrary(load_dataset())
+    clips = lib.sample_clips(2000, torch.Generator().manual_seed(0))
+    other = lib.other_clips(clips, torch.Generator().manual_seed(1))
+    assert bool((other != clips).all()) and other.min() >= 0 and other.max() < lib.num_clips
+    assert len(other.unique()) == lib.num_clips
+    walk, kick = lib.index("walk"), lib.index("kick")
+    assert bool(lib.loop[walk]) and not bool(lib.loop[kick])
+    d_walk, d_kick = float(lib.duration[walk]), float(lib.duration[kick])
+    t, inside = lib.phase(torch.tensor([walk, walk, kick, kick]),
+                          torch.tensor([0.25, d_walk + 0.25, 0.25, d_kick + 0.25], dtype=torch.float64))
+    # a looping clip wraps and stays inside; a one-shot clip keeps its time and ends
+    assert torch.allclose(t, torch.tensor([0.25, 0.25, 0.25, d_kick + 0.25], dtype=torch.float64))
+    assert inside.tolist() == [True, True, True, False]
