@@ -178,15 +178,18 @@ class SkillTrainer:
                 # discriminator: real = the sample's own clip; other = a different clip with the same z
                 clips, z = batch["clips"][idx], batch["z"][idx]
                 real_s, real_s2 = lib.sample_demo_transitions(clips, dt, self.env.generator)
-                other = lib.other_clips(clips, self.env.generator)
-                oth_s, oth_s2 = lib.sample_demo_transitions(other, dt, self.env.generator)
+                if lib.num_clips > 1:
+                    oth_s, oth_s2 = lib.sample_demo_transitions(lib.other_clips(clips, self.env.generator), dt,
+                                                                self.env.generator)
+                    other_logits = self.disc(self.disc_norm(oth_s), self.disc_norm(oth_s2), z)
+                else:  # a one-clip dataset has no other clips
+                    other_logits = z.new_zeros(0)
                 rs = self.disc_norm(real_s).requires_grad_(True)
                 rs2 = self.disc_norm(real_s2).requires_grad_(True)
                 loss = discriminator_loss(
                     self.disc(rs, rs2, z),
                     self.disc(self.disc_norm(batch["s"][idx]), self.disc_norm(batch["s2"][idx]), z),
-                    self.disc(self.disc_norm(oth_s), self.disc_norm(oth_s2), z) if lib.num_clips > 1 else z.new_zeros(0),
-                    (rs, rs2), p.w_d, p.w_gp,
+                    other_logits, (rs, rs2), p.w_d, p.w_gp,
                 )
                 self.disc_optimizer.zero_grad(set_to_none=True)
                 loss.total.backward()

@@ -54,6 +54,20 @@ def test_alive_bonus_enters_the_returns_on_steps_that_do_not_fall():
     assert all(abs(d) < 1e-5 or abs(d - 0.5) < 1e-5 for d in diff[-1].tolist())
 
 
+def test_a_one_clip_dataset_trains_without_other_clip_negatives(tmp_path):
+    from padl.motion.dataset import Dataset
+
+    full = load_dataset()
+    walk = full.entry("walk")
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"][full.clips.index(walk)][None]
+    cfg = TrainConfig(num_envs=4, samples=4 * 8 * 2, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2),
+                      network=NetworkConfig(discriminator_hidden=(32,)))
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        env = SkillEnv(sim, MotionLibrary(Dataset(full.root, [walk])), latents, cfg.env, torch.Generator().manual_seed(0))
+        history = train_skill(env, cfg, tmp_path / "run", progress=False)["history"]
+    assert len(history) == 2 and all(torch.isfinite(torch.tensor(r["disc_loss"])) for r in history)
+
+
 def test_discriminator_reward_rises_on_the_reference_motion():
     """Training the discriminator separates real clip transitions from the policy's."""
     latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
