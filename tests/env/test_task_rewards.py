@@ -6,6 +6,7 @@ import torch
 from padl.env.tasks.rewards import (
     compute_approach_rewards,
     compute_block_up,
+    compute_facing_error_deg,
     compute_facing_reward,
     compute_location_reward,
     compute_strike_reward,
@@ -68,3 +69,10 @@ def test_adaptive_task_weight_by_hand():
     assert update_task_weight(1.0, 0.9, 0.3, 0.5) < 1.0
     assert update_task_weight(0.6, 5.0, 0.15, 1.0) == 0.5
     assert update_task_weight(2.0, 0.15, 0.15, 1.0) == pytest.approx(2.0)
+
+
+def test_facing_error_is_the_angle_between_the_directions():
+    s = math.sqrt(0.5)
+    facing = torch.tensor([[1.0, 0.0], [1.0, 0.0], [s, s], [0.0, 1.0]])
+    target = torch.tensor([[1.0, 0.0], [-1.0, 0.0], [1.0, 0.0], [s, -s]])
+    assert torch.allclose(compute_facing_error_deg(facing, target), torch.tensor([0.0, 180.0, 45.0, 135.0]), atol=1e-3)

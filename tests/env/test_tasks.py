@@ -67,3 +67,19 @@ def test_unknown_task():
     with pytest.raises(PadlError, match="unknown task"):
         make_task("dance", 2)
     assert LocationTask.reward_target == 0.15 and StrikeTask.reward_target == 0.3
+
+
+def test_observation_follows_a_goal_changed_by_hand():
+    sim, env = _env("facing", n=2)
+    with sim:
+        obs = env.reset()
+        assert torch.equal(env.observation(), obs)  # nothing changed: the reset's observation
+        env.task.target[:] = torch.tensor([[0.0, 1.0], [0.0, -1.0]])
+        new = env.observation()
+        goal = slice(env.char_obs_size, env.char_obs_size + 2)
+        assert torch.equal(new[:, :env.char_obs_size], obs[:, :env.char_obs_size])  # same character
+        assert torch.equal(new[:, goal], env.task.goal_features(sim.get_state()))
+        assert not torch.allclose(new[:, goal], obs[:, goal])
+        # the next step's pre-reset observation carries the same goal rule
+        step = env.step(torch.zeros(2, env.action_size))
+        assert torch.equal(step.pre_reset_obs[:, goal], env.task.goal_features(step.state))

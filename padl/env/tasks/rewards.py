@@ -21,6 +21,11 @@ def compute_facing_reward(facing_dir: Tensor, target_dir: Tensor) -> Tensor:
     return torch.clamp((facing_dir * target_dir).sum(-1), max=0.5)
 
 
+def compute_facing_error_deg(facing_dir: Tensor, target_dir: Tensor) -> Tensor:
+    """Angle in degrees, in [0, 180], between facing_dir and target_dir (N,2), both unit -> (N,)."""
+    return torch.rad2deg(torch.acos((facing_dir * target_dir).sum(-1).clamp(-1, 1)))
+
+
 def compute_heading_velocity_terms(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor) -> tuple[Tensor, Tensor, Tensor]:
     """Distance to the target and the root velocity along / across the direction to it.
     root_pos, root_vel, target_pos (N,2) -> distance (N,), v_proj (N,), v_perp (N,) >= 0."""

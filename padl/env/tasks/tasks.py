@@ -17,6 +17,7 @@ from padl.character.rotations import heading_angle, quat_to_tan_norm, rotate_abo
 from padl.env.tasks.rewards import (
     STRIKE_TIPPED,
     compute_block_up,
+    compute_facing_error_deg,
     compute_facing_reward,
     compute_location_reward,
     compute_strike_reward,
@@ -99,9 +100,11 @@ class FacingTask(SkillTask):
         return compute_facing_reward(torch.stack((cos, sin), dim=-1), self.target)
 
     def success(self, state):
-        cos, sin = _heading(state)
-        dot = (torch.stack((cos, sin), dim=-1) * self.target).sum(-1).clamp(-1, 1)
-        return torch.rad2deg(torch.acos(dot)) < self.config.facing_success_deg
+        return self.heading_error_deg(state) < self.config.facing_success_deg
+
+    def heading_error_deg(self, state):
+        """(N,) angle in degrees between the character's facing and the target direction."""
+        return compute_facing_error_deg(torch.stack(_heading(state), dim=-1), self.target)
 
 
 class _BlockTask(SkillTask):
