@@ -1,13 +1,13 @@
 train:
   task: facing
   num_envs: 64
-  samples: 1000000
+  samples: 8000000
   seed: 0
   ppo:
     horizon: 32
     epochs: 4
     minibatches: 4
-    lr: 2.0e-05
+    lr: 0.0001
     disc_lr: 0.0001
     clip: 0.2
     gamma: 0.99
