@@ -146,12 +146,12 @@ class SkillEnv:
         self._char_obs = observe_state(state, self.obs_indices)
         return self._policy_obs(self._char_obs, state)
 
-    @torch.no_grad()
     def observation(self) -> Tensor:
         """(N, obs_size) the policy's observation of the current state, e.g. after a task's goal
         was changed by hand (step and reset return it otherwise)."""
         return self._policy_obs(self._char_obs, self.sim.get_state())
 
+    @torch.no_grad()
     def step(self, actions: Tensor) -> SkillStep:
         prev_obs, clips, latents = self._char_obs, self.clips.clone(), self.clip_latents[self.clips]
         self.sim.step(action_to_pd_targets(actions, self.actions))
