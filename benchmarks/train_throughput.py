@@ -1,6 +1,6 @@
 """End-to-end training throughput (cpu preset) beside the environment's own rate.
 
-    python benchmarks/train_throughput.py [--num-envs 64] [--samples 65536] [--bench-seconds 10]
+    python benchmarks/train_throughput.py [--num-envs 64] [--samples 65536] [--bench-seconds 10] [--set key=value ...]
 
 Runs `padl bench sim`'s measurement, then a fresh skill-task training run of
 `--samples` control samples in a temporary folder, in the same process, and
@@ -17,6 +17,7 @@ from pathlib import Path
 import torch
 
 from padl.bench import bench_sim
+from padl.config import apply_overrides
 from padl.embedding.checkpoint import read_checkpoint
 from padl.embedding.space import default_checkpoint_dir
 from padl.env.skill_env import SkillEnv
@@ -31,17 +32,19 @@ def main() -> None:
     parser.add_argument("--num-envs", type=int, default=64)
     parser.add_argument("--samples", type=int, default=65536)
     parser.add_argument("--bench-seconds", type=float, default=10.0)
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="training config override, as for padl train (e.g. ppo.bf16=false)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     sim_result = bench_sim(args.num_envs, args.bench_seconds)
     latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
-    cfg = TrainConfig(num_envs=args.num_envs, samples=args.samples)
+    cfg = apply_overrides(TrainConfig(num_envs=args.num_envs, samples=args.samples), args.overrides)
     with tempfile.TemporaryDirectory() as tmp, make_simulator(SimConfig(num_envs=args.num_envs)) as sim:
         env = SkillEnv(sim, MotionLibrary(load_dataset()), latents, cfg.env, torch.Generator().manual_seed(0))
         metrics = train_skill(env, cfg, Path(tmp) / "run", progress=False)
     train_sps = metrics["samples_per_s"]
     print(json.dumps({
-        "num_envs": args.num_envs, "preset": cfg.network.preset, "samples": metrics["samples"],
+        "num_envs": args.num_envs, "preset": cfg.network.preset, "overrides": args.overrides, "samples": metrics["samples"],
         "env_samples_per_s": sim_result["env_samples_per_s"], "physics_samples_per_s": sim_result["physics_samples_per_s"],
         "train_samples_per_s": train_sps, "train_over_env": round(train_sps / sim_result["env_samples_per_s"], 4),
     }))

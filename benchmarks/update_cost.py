@@ -7,7 +7,10 @@ For each hidden-layer size (policy and value; the discriminator keeps its own
 size), one 64-environment rollout of `horizon` steps is collected and the update
 (`epochs` x `minibatches` of PPO and discriminator steps) is timed `--repeats`
 times with torch on every core, as in training. Prints JSON lines: seconds per
-update, per-sample microseconds, and the rollout time with that policy.
+update, per-sample microseconds, and the rollout time with that policy; beside
+each wall time, the CPU seconds the process spent (all threads), and from them
+`overlap_bound_samples_per_s`: the rate even a perfect overlap of rollout and
+update on this machine's cores could not beat (samples x cores / CPU seconds).
 """
 
 from __future__ import annotations
@@ -47,21 +50,24 @@ def main() -> None:
         with make_simulator(SimConfig(num_envs=args.num_envs)) as sim:
             env = SkillEnv(sim, library, latents, cfg.env, torch.Generator().manual_seed(0))
             trainer = SkillTrainer(env, cfg)
-            rollouts, updates = [], []
+            rollouts, updates = [], []  # (wall s, CPU s) per repeat
             for _ in range(args.repeats):
                 torch.set_num_threads(1)
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 batch = trainer.rollout()
-                rollouts.append(time.perf_counter() - t0)
+                rollouts.append((time.perf_counter() - t0, time.process_time() - c0))
                 torch.set_num_threads(os.cpu_count() or 1)
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 trainer.update(batch)
-                updates.append(time.perf_counter() - t0)
+                updates.append((time.perf_counter() - t0, time.process_time() - c0))
         n = batch["obs"].shape[0]
-        upd, roll = min(updates), min(rollouts)
+        (upd, upd_cpu), (roll, roll_cpu) = min(updates), min(rollouts)
         print(json.dumps({"hidden": list(hidden), "set": args.set, "samples_per_update": n, "update_s": round(upd, 3),
                           "update_us_per_sample": round(1e6 * upd / n, 1), "rollout_s": round(roll, 3),
-                          "train_samples_per_s": round(n / (upd + roll), 1)}), flush=True)
+                          "train_samples_per_s": round(n / (upd + roll), 1),
+                          "update_cpu_s": round(upd_cpu, 3), "rollout_cpu_s": round(roll_cpu, 3),
+                          "overlap_bound_samples_per_s": round(n * (os.cpu_count() or 1) / (upd_cpu + roll_cpu), 1)}),
+              flush=True)
     PRESETS.pop("bench", None)
 
 

@@ -17,6 +17,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from padl.rl.precision import maybe_autocast
+
 
 @dataclass
 class DiscriminatorLoss:
@@ -30,8 +32,9 @@ class DiscriminatorLoss:
 class JointDiscriminator(nn.Module):
     """MLP over [s, s', z] -> one logit."""
 
-    def __init__(self, obs_dim: int, latent_dim: int, hidden: tuple[int, ...] = (256, 256)):
+    def __init__(self, obs_dim: int, latent_dim: int, hidden: tuple[int, ...] = (256, 256), bf16: bool = False):
         super().__init__()
+        self.bf16 = bf16  # hidden layers in bfloat16 (padl.rl.precision); the output layer float32
         layers, width = [], 2 * obs_dim + latent_dim
         for h in hidden:
             layers += [nn.Linear(width, h), nn.ReLU()]
@@ -41,7 +44,9 @@ class JointDiscriminator(nn.Module):
 
     def forward(self, s: Tensor, s_next: Tensor, z: Tensor) -> Tensor:
         """(B, obs), (B, obs), (B, latent) -> logits (B,)."""
-        return self.net(torch.cat((s, s_next, z), dim=-1)).squeeze(-1)
+        with maybe_autocast(self.bf16):
+            hidden = self.net[:-1](torch.cat((s, s_next, z), dim=-1))
+        return self.net[-1](hidden.float()).squeeze(-1)
 
 
 def discriminator_loss(

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import torch
 from torch import Tensor, nn
 
+from padl.rl.precision import maybe_autocast
 from padl.character.layout import LOWER_BODY_JOINTS, NUM_DOFS, joint_hinge_indices
 
 PRESETS: dict[str, tuple[int, ...]] = {
@@ -72,9 +73,12 @@ class GaussianPolicy(nn.Module):
 
 
 class ValueNet(nn.Module):
-    def __init__(self, obs_dim: int, cfg: NetworkConfig):
+    def __init__(self, obs_dim: int, cfg: NetworkConfig, bf16: bool = False):
         super().__init__()
         self.net = mlp(obs_dim, cfg.hidden, 1)
+        self.bf16 = bf16  # hidden layers in bfloat16 (padl.rl.precision); the output layer float32
 
     def forward(self, obs: Tensor) -> Tensor:
-        return self.net(obs).squeeze(-1)
+        with maybe_autocast(self.bf16):
+            hidden = self.net[:-1](obs)
+        return self.net[-1](hidden.float()).squeeze(-1)

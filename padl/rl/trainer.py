@@ -24,6 +24,7 @@ from padl.env.skill_env import SkillEnv, SkillEnvConfig, paper_env_config
 from padl.rl.discriminator import JointDiscriminator, discriminator_loss, skill_reward
 from padl.rl.networks import PRESETS, GaussianPolicy, NetworkConfig, ValueNet
 from padl.rl.normalizer import RunningNormalizer
+from padl.rl.precision import resolve_bf16
 from padl.env.tasks.rewards import update_task_weight
 from padl.env.tasks.tasks import make_task
 from padl.rl.ppo_math import compute_gae, ppo_policy_loss, step_reward, value_loss
@@ -56,6 +57,9 @@ class PPOConfig:
     bc_lr: float = 1e-3
     # a constant reward on every control step that does not end in a fall; 0 = off (the paper's choice)
     alive_bonus: float = 0.0
+    # bfloat16 products in the discriminator and value networks (padl.rl.precision): None = on
+    # where the CPU multiplies bfloat16 in hardware (AMX / AVX-512 BF16), false = float32 (paper)
+    bf16: bool | None = None
 
 
 @dataclass
@@ -77,8 +81,9 @@ class SkillTrainer:
         self.obs_norm = RunningNormalizer(obs)
         self.disc_norm = RunningNormalizer(env.char_obs_size)
         self.policy = GaussianPolicy(obs, act, cfg.network)
-        self.value = ValueNet(obs, cfg.network)
-        self.disc = JointDiscriminator(env.char_obs_size, lat, tuple(cfg.network.discriminator_hidden))
+        self.bf16 = resolve_bf16(cfg.ppo.bf16)
+        self.value = ValueNet(obs, cfg.network, bf16=self.bf16)
+        self.disc = JointDiscriminator(env.char_obs_size, lat, tuple(cfg.network.discriminator_hidden), bf16=self.bf16)
         params = [p for p in list(self.policy.parameters()) + list(self.value.parameters()) if p.requires_grad]
         self.optimizer = torch.optim.Adam(params, lr=cfg.ppo.lr)
         self.disc_optimizer = torch.optim.Adam(self.disc.parameters(), lr=cfg.ppo.disc_lr)
@@ -291,7 +296,8 @@ class SkillTrainer:
 
 def train_config_from_saved(saved: dict) -> TrainConfig:
     """The TrainConfig of a saved run. Runs saved before the environment switches existed were
-    trained under the paper rules, so their missing switch keys take those, not today's defaults."""
+    trained under the paper rules, so their missing switch keys take those, not today's defaults
+    (likewise float32 networks for runs saved before `ppo.bf16`)."""
     from padl.config import config_from_dict
 
     saved = dict(saved)
@@ -300,17 +306,22 @@ def train_config_from_saved(saved: dict) -> TrainConfig:
         paper = config_to_dict(paper_env_config())
         env = {**{k: paper[k] for k in ("fall_contact_height", "clip_fall_height", "action_offset")}, **env}
     saved["env"] = env
+    ppo = dict(saved.get("ppo", {}))
+    ppo.setdefault("bf16", False)  # runs saved before the precision switch were float32 throughout
+    saved["ppo"] = ppo
     return config_from_dict(TrainConfig, saved)
 
 
 def preset_config(preset: str, **kwargs) -> TrainConfig:
     """`paper`: the paper's network sizes and the issue's environment rules (mid-range action
     offset, any non-foot floor contact is a fall, one pelvis threshold); `cpu`: a smaller
-    network and the environment switches measured to learn faster here (docs/training.md)."""
+    network, the environment switches measured to learn faster here and bfloat16 products in the
+    discriminator and value networks where the CPU has them (docs/training.md); `paper` stays float32."""
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r} (known: {', '.join(PRESETS)})")
     env = paper_env_config() if preset == "paper" else SkillEnvConfig()
-    return TrainConfig(network=NetworkConfig(preset=preset), env=env, **kwargs)
+    ppo = PPOConfig(bf16=False) if preset == "paper" else PPOConfig()  # the paper's float32
+    return TrainConfig(network=NetworkConfig(preset=preset), env=env, ppo=ppo, **kwargs)
 
 
 def make_env(cfg: "TrainConfig", library, latents: Tensor, num_envs: int | None = None, seed: int | None = None):

@@ -61,6 +61,7 @@ def test_presets_choose_network_and_environment_rules():
     cpu, paper = preset_config("cpu", task="facing"), preset_config("paper")
     assert cpu.task == "facing" and cpu.network.hidden == (256, 256) and cpu.env.action_offset == "default_pose"
     assert paper.network.hidden == (1024, 1024, 512) and paper.env == paper_env_config()
+    assert paper.ppo.bf16 is False and cpu.ppo.bf16 is None  # None: bfloat16 where the CPU has it
 
 
 def test_tracking_reward_compares_the_pose_with_the_clip_at_the_episode_phase():

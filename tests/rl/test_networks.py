@@ -77,3 +77,44 @@ def test_lower_body_actions_can_start_with_their_own_std():
 
     with pytest.raises(ValueError):
         GaussianPolicy(10, 3, NetworkConfig(log_std_lower_body=-4.6))
+
+
+def test_bf16_value_and_discriminator_stay_close_to_float32_and_keep_the_gradient_penalty():
+    from padl.rl.discriminator import JointDiscriminator, discriminator_loss
+    from padl.rl.precision import bf16_fast_on_this_cpu, resolve_bf16
+
+    assert resolve_bf16(None) == bf16_fast_on_this_cpu()
+    assert resolve_bf16(False) is False and resolve_bf16(True) is True
+    torch.manual_seed(0)
+    obs = torch.randn(256, 40)
+    v32 = ValueNet(40, NetworkConfig(hidden_layers=(64, 64)))
+    v16 = ValueNet(40, NetworkConfig(hidden_layers=(64, 64)), bf16=True)
+    v16.load_state_dict(v32.state_dict())  # same parameters (float32 in both)
+    out32, out16 = v32(obs), v16(obs)
+    assert out16.dtype == torch.float32 and not torch.equal(out16, out32)  # bfloat16 products did run
+    assert (out16 - out32).abs().max() < 0.02 * out32.std() + 1e-3
+    d32, d16 = JointDiscriminator(20, 8, (64, 64)), JointDiscriminator(20, 8, (64, 64), bf16=True)
+    d16.load_state_dict(d32.state_dict())
+    s, s2, z = torch.randn(128, 20), torch.randn(128, 20), torch.randn(128, 8)
+    results = []
+    for disc in (d32, d16):
+        rs, rs2 = s.clone().requires_grad_(True), s2.clone().requires_grad_(True)
+        loss = discriminator_loss(disc(rs, rs2, z), disc(s2, s, z), disc(s, s, z), (rs, rs2), 0.5, 5.0)
+        loss.total.backward()
+        results.append((loss, [p.grad.clone() for p in disc.parameters()]))
+    (l32, g32), (l16, g16) = results
+    assert l16.total.dtype == torch.float32 and l16.grad_penalty > 0
+    assert abs(l16.total.item() - l32.total.item()) < 0.02 * abs(l32.total.item())
+    assert abs(l16.grad_penalty.item() - l32.grad_penalty.item()) < 0.05 * l32.grad_penalty.item()
+    for a, b in zip(g32, g16):  # the parameter gradients point the same way
+        assert torch.nn.functional.cosine_similarity(a.flatten(), b.flatten(), dim=0) > 0.99
+
+
+def test_runs_saved_before_the_precision_switch_load_as_float32():
+    from padl.config import config_to_dict
+    from padl.rl.trainer import TrainConfig, train_config_from_saved
+
+    saved = config_to_dict(TrainConfig())
+    del saved["ppo"]["bf16"]
+    assert train_config_from_saved(saved).ppo.bf16 is False
+    assert train_config_from_saved(config_to_dict(TrainConfig())).ppo.bf16 is None

@@ -1,0 +1,38 @@
+"""Mixed precision for the networks whose outputs tolerate it (discriminator, value).
+
+CPUs with AMX tiles (Intel Sapphire Rapids and later) run bfloat16 matrix products
+~6x faster than float32 (`benchmarks/update_cost.py`); the update's discriminator
+passes, gradient penalty included, are where the training step spends most of its
+arithmetic. Parameters, optimiser state and every loss stay float32 (autocast casts
+the weights per product); the policy always stays float32, because PPO's importance
+ratio exp(log pi - log pi_old) over 31 action dimensions magnifies bfloat16's ~3
+significant digits (measured: 0.04 nat mean, 0.29 max error against float32).
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+import torch
+
+
+def bf16_fast_on_this_cpu() -> bool:
+    """True when this CPU has AMX tiles or AVX-512 BF16 (hardware bfloat16 products)."""
+    cpu = torch.cpu
+    for name in ("_is_amx_tile_supported", "_is_avx512_bf16_supported"):
+        check = getattr(cpu, name, None)
+        if check is not None and check():
+            return True
+    return False
+
+
+def resolve_bf16(setting: bool | None) -> bool:
+    """`None` (auto): on where this CPU multiplies bfloat16 in hardware; a bool forces it."""
+    return bf16_fast_on_this_cpu() if setting is None else bool(setting)
+
+
+def maybe_autocast(enabled: bool):
+    """A CPU bfloat16 autocast region when `enabled`, else a no-op context."""
+    if not enabled:
+        return contextlib.nullcontext()
+    return torch.autocast("cpu", dtype=torch.bfloat16)
