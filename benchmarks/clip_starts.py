@@ -16,11 +16,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import torch
 
-from padl.rl.evaluate import open_trained_run
+from padl.errors import PadlError
+from padl.rl.evaluate import follow_clips, open_trained_run
 
 
 @torch.no_grad()
@@ -31,28 +33,21 @@ def clip_starts(run: Path, clip_id: str, seconds: float, num_envs: int, seed: in
         clip = lib.index(clip_id)
         lib.weights = torch.zeros_like(lib.weights)
         lib.weights[clip] = 1.0
-        obs = env.reset()
+        trainer.obs = env.reset()  # every episode from this clip now
         ends = lib.qpos[lib.start[clip], :2], lib.qpos[lib.start[clip] + lib.num_frames[clip] - 1, :2]
         clip_speed = float((ends[1] - ends[0]).norm() / lib.duration[clip])
         start_xy = sim.get_state().root_pos[:, :2].clone()
         last_xy = start_xy.clone()
-        up = torch.ones(num_envs, dtype=torch.bool)
+        up = torch.ones(num_envs, dtype=torch.bool)  # (follow_clips's own from the first step on)
         steps_up = torch.zeros(num_envs)
         hinge, count = torch.zeros(num_envs, dtype=torch.float64), torch.zeros(num_envs, dtype=torch.float64)
-        for _ in range(round(seconds / dt)):
-            t, inside = lib.phase(env.clips, env.ref_start + (env.steps + 1).double() * dt)
-            actions = (torch.zeros(num_envs, env.action_size) if zero_action
-                       else trainer.policy.distribution(trainer.obs_norm(obs)).mean)
-            step = env.step(actions)
-            up &= ~step.terminated  # a fall (or a physics restart); no truncation within 10 s
+        # a fall (or a physics restart) ends "up"; no truncation within 10 s
+        for step, up, inside, rms, _ in follow_clips(env, trainer, round(seconds / dt), zero_action):
             steps_up += up.float()
             last_xy = torch.where(up[:, None], step.state.root_pos[:, :2], last_xy)
-            ref = lib.state(env.clips, t).qpos.float()
             counted = up & inside
-            rms = (step.state.dof_pos - ref[:, 7:]).square().mean(-1).sqrt()
             hinge += torch.where(counted, rms.double(), 0.0)
             count += counted.double()
-            obs = step.obs
     time_up = steps_up * dt
     moved = (last_xy - start_xy).norm(dim=-1)
     alive = time_up > 0
@@ -73,9 +68,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    print(json.dumps(clip_starts(args.runs[0], args.clip, args.seconds, args.num_envs, args.seed, True)))
-    for run in args.runs:
-        print(json.dumps(clip_starts(run, args.clip, args.seconds, args.num_envs, args.seed, False)))
+    try:
+        print(json.dumps(clip_starts(args.runs[0], args.clip, args.seconds, args.num_envs, args.seed, True)))
+        for run in args.runs:
+            print(json.dumps(clip_starts(run, args.clip, args.seconds, args.num_envs, args.seed, False)))
+    except PadlError as exc:  # e.g. a clip the library does not have, a run that is not a policy run
+        sys.exit(f"padl: error: {exc}")
 
 
 if __name__ == "__main__":

@@ -21,33 +21,22 @@ from pathlib import Path
 
 import torch
 
-from padl.rl.evaluate import open_trained_run
+from padl.rl.evaluate import follow_clips, open_trained_run
 
 
 @torch.no_grad()
 def pose_error(run: Path, seconds: float, num_envs: int, seed: int, zero_action: bool, per_clip: bool = False) -> dict:
     sim, env, trainer = open_trained_run(run, num_envs, seed, rsi_prob=1.0)
     with sim:
-        lib, dt = env.library, sim.control_dt
-        obs = trainer.obs
-        up = torch.ones(num_envs, dtype=torch.bool)
         first_clip = env.clips.clone()
+        up = torch.ones(num_envs, dtype=torch.bool)  # (follow_clips's own from the first step on)
         # per environment: sums of the RMS hinge error and root-height error, and steps counted
         hinge, height, count = (torch.zeros(num_envs, dtype=torch.float64) for _ in range(3))
-        for _ in range(round(seconds / dt)):
-            clips = env.clips.clone()
-            t, inside = lib.phase(clips, env.ref_start + (env.steps + 1).double() * dt)  # the phase the step reaches
-            actions = (torch.zeros(num_envs, env.action_size) if zero_action
-                       else trainer.policy.distribution(trainer.obs_norm(obs)).mean)
-            step = env.step(actions)
-            up &= ~step.terminated
-            ref = lib.state(clips, t).qpos.float()
+        for step, up, inside, rms, ref in follow_clips(env, trainer, round(seconds / sim.control_dt), zero_action):
             counted = up & inside
-            rms = (step.state.dof_pos - ref[:, 7:]).square().mean(-1).sqrt()
             hinge += torch.where(counted, rms.double(), 0.0)
             height += torch.where(counted, (step.state.root_pos[:, 2] - ref[:, 2]).abs().double(), 0.0)
             count += counted.double()
-            obs = step.obs
 
     def mean(sums: torch.Tensor, rows: torch.Tensor) -> float:
         return float(sums[rows].sum() / count[rows].sum().clamp(min=1))
@@ -61,8 +50,8 @@ def pose_error(run: Path, seconds: float, num_envs: int, seed: int, zero_action:
         result["per_clip"] = {}
         for c in first_clip.unique().tolist():
             rows = first_clip == c
-            result["per_clip"][lib.clip_ids[c]] = [int(rows.sum()), round(float(up[rows].float().mean()), 3),
-                                                round(mean(hinge, rows), 3)]
+            result["per_clip"][env.library.clip_ids[c]] = [int(rows.sum()), round(float(up[rows].float().mean()), 3),
+                                                           round(mean(hinge, rows), 3)]
     return result
 
 

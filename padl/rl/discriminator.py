@@ -17,7 +17,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from padl.rl.precision import maybe_autocast
+from padl.rl.precision import mixed_forward
 
 
 @dataclass
@@ -44,9 +44,7 @@ class JointDiscriminator(nn.Module):
 
     def forward(self, s: Tensor, s_next: Tensor, z: Tensor) -> Tensor:
         """(B, obs), (B, obs), (B, latent) -> logits (B,)."""
-        with maybe_autocast(self.bf16):
-            hidden = self.net[:-1](torch.cat((s, s_next, z), dim=-1))
-        return self.net[-1](hidden.float()).squeeze(-1)
+        return mixed_forward(self.net, torch.cat((s, s_next, z), dim=-1), self.bf16).squeeze(-1)
 
 
 def discriminator_loss(

@@ -46,6 +46,29 @@ def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: f
 
 
 @torch.no_grad()
+def follow_clips(env, trainer: SkillTrainer, steps: int, zero_action: bool):
+    """Drive `env` from its current episodes (e.g. reference-state starts) for `steps` control
+    steps with the policy's mean action (or the zero action: the default pose held by PD).
+    Yields per step (step, up, inside, hinge_rms, ref_qpos): `up` = no fall since the start (one
+    tensor, updated in place), `inside` = the phase the step reaches lies within the episode's
+    clip (looping clips wrap), `ref_qpos` = the clip's pose at that phase, `hinge_rms` = the RMS
+    over the hinges of the angle minus the clip's angle there."""
+    lib, dt = env.library, env.sim.control_dt
+    obs = trainer.obs
+    up = torch.ones(env.num_envs, dtype=torch.bool)
+    for _ in range(steps):
+        clips = env.clips.clone()
+        t, inside = lib.phase(clips, env.ref_start + (env.steps + 1).double() * dt)  # the phase the step reaches
+        actions = (torch.zeros(env.num_envs, env.action_size) if zero_action
+                   else trainer.policy.distribution(trainer.obs_norm(obs)).mean)
+        step = env.step(actions)
+        up &= ~step.terminated
+        ref = lib.state(clips, t).qpos.float()
+        yield step, up, inside, (step.state.dof_pos - ref[:, 7:]).square().mean(-1).sqrt(), ref
+        obs = step.obs
+
+
+@torch.no_grad()
 def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding: Path | None = None,
                   dataset: Path | None = None) -> dict:
     """Run the policy's mean action for `episodes` episodes on up to 32 parallel environments.

@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 import torch
 from torch import Tensor, nn
 
-from padl.rl.precision import maybe_autocast
 from padl.character.layout import LOWER_BODY_JOINTS, NUM_DOFS, joint_hinge_indices
+from padl.rl.precision import mixed_forward
 
 PRESETS: dict[str, tuple[int, ...]] = {
     "paper": (1024, 1024, 512),
@@ -79,6 +79,4 @@ class ValueNet(nn.Module):
         self.bf16 = bf16  # hidden layers in bfloat16 (padl.rl.precision); the output layer float32
 
     def forward(self, obs: Tensor) -> Tensor:
-        with maybe_autocast(self.bf16):
-            hidden = self.net[:-1](obs)
-        return self.net[-1](hidden.float()).squeeze(-1)
+        return mixed_forward(self.net, obs, self.bf16).squeeze(-1)

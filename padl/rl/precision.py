@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 
 import torch
+from torch import Tensor, nn
 
 
 def bf16_fast_on_this_cpu() -> bool:
@@ -36,3 +37,10 @@ def maybe_autocast(enabled: bool):
     if not enabled:
         return contextlib.nullcontext()
     return torch.autocast("cpu", dtype=torch.bfloat16)
+
+
+def mixed_forward(net: nn.Sequential, x: Tensor, bf16: bool) -> Tensor:
+    """`net`'s hidden layers under bfloat16 autocast when `bf16`; its output layer always float32."""
+    with maybe_autocast(bf16):
+        hidden = net[:-1](x)
+    return net[-1](hidden.float())
