@@ -3,7 +3,8 @@
     python benchmarks/learning_curves.py RUN_DIR [RUN_DIR ...] [--every 100000] [--key episode_steps]
 
 Reads each run's `history.jsonl` (one row per PPO iteration, written by
-`padl train`) and prints, every `--every` samples, the mean of `--key` over the
+`padl train` at the end) or, for a run still training, the history in its
+`metrics.json` checkpoint, and prints, every `--every` samples, the mean of `--key` over the
 iterations within half a window of that point (mean episode length in control steps by default;
 `skill_reward`, `task_reward`, ... work too).
 """
@@ -26,6 +27,17 @@ def windows(rows: list[dict], key: str, every: int) -> dict[int, float]:
     return {k: sum(v) / len(v) for k, v in sorted(out.items())}
 
 
+def read_history(run: Path) -> list[dict] | None:
+    """The run's rows, one per PPO iteration: history.jsonl, else metrics.json's history."""
+    path = run / "history.jsonl"
+    if path.exists():
+        return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    metrics = run / "metrics.json"
+    if metrics.exists():
+        return json.loads(metrics.read_text()).get("history", [])
+    return None
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("runs", nargs="+", type=Path)
@@ -34,10 +46,9 @@ def main() -> None:
     args = parser.parse_args()
     curves = {}
     for run in args.runs:
-        path = run / "history.jsonl"
-        if not path.exists():
+        rows = read_history(run)
+        if rows is None:
             continue
-        rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
         curves[run.name] = windows(rows, args.key, args.every)
     ends = sorted({e for c in curves.values() for e in c})
     print(f"| samples ({args.key}) | " + " | ".join(curves) + " |")

@@ -20,7 +20,7 @@ from torch import Tensor
 from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.env.actions import action_to_pd_targets, make_action_mapping
 from padl.env.humanoid_env import compute_fallen, non_foot_mask, physics_restarted
-from padl.env.observations import observation_indices, observation_size, observe_state
+from padl.env.observations import heading_planar_velocity, observation_indices, observation_size, observe_state
 from padl.env.tasks.tasks import SkillTask
 from padl.motion.library import MotionLibrary
 from padl.sim.base import Simulator, SimState
@@ -48,6 +48,12 @@ class SkillEnvConfig:
     # exp(-track_scale * sum over hinges of (angle - the clip's angle at the episode's phase)^2);
     # computed only when the trainer gives it a weight (PPOConfig.track_weight)
     track_scale: float = 2.0
+    # share of that reward given instead to the root's ground velocity in the character's own
+    # heading frame against the clip's in the clip's heading frame, exp(-track_root_vel_scale
+    # * |v - v_ref|^2) (m/s): pays for moving at the clip's speed and direction even where the
+    # heading drifted from the clip's; 0 = pose only
+    track_root_vel_weight: float = 0.0
+    track_root_vel_scale: float = 2.0
 
 
 def paper_env_config() -> SkillEnvConfig:
@@ -107,13 +113,20 @@ class SkillEnv:
 
     def tracking_reward(self, state: SimState, clips: Tensor, steps: Tensor) -> Tensor:
         """(N,) exp(-track_scale * sum (q - q_ref)^2) over the hinges, q_ref the clip's pose at
-        the episode's phase (looping clips wrap); 0 for episodes not started from the clip and,
-        for clips that do not loop, once the phase is past the clip's end (no pose to track)."""
+        the episode's phase (looping clips wrap), blended with the root-velocity term by
+        `track_root_vel_weight`; 0 for episodes not started from the clip and, for clips that
+        do not loop, once the phase is past the clip's end (nothing to track)."""
+        cfg = self.config
         t, inside = self.library.phase(clips, self.ref_start + steps.double() * self.sim.control_dt)
-        ref = self.library.state(clips, t).qpos[:, 7:].float()
-        err = (state.dof_pos - ref).square().sum(dim=-1)
-        active = self.tracked & inside
-        return torch.exp(-self.config.track_scale * err) * active.float()
+        ref = self.library.state(clips, t)
+        err = (state.dof_pos - ref.qpos[:, 7:].float()).square().sum(dim=-1)
+        reward = torch.exp(-cfg.track_scale * err)
+        if cfg.track_root_vel_weight > 0:
+            v = heading_planar_velocity(state.root_quat.float(), state.root_lin_vel.float())
+            v_ref = heading_planar_velocity(ref.qpos[:, 3:7].float(), ref.root_lin_vel.float())
+            vel = torch.exp(-cfg.track_root_vel_scale * (v - v_ref).square().sum(dim=-1))
+            reward = (1 - cfg.track_root_vel_weight) * reward + cfg.track_root_vel_weight * vel
+        return reward * (self.tracked & inside).float()
 
     def fallen(self, state: SimState, clips: Tensor) -> Tensor:
         """(N,) bool: the episode-ending fall test of `state` for environments playing `clips`."""

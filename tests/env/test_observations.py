@@ -120,3 +120,18 @@ def test_simulator_state_gives_the_same_observation():
         q = st.character_qpos().double().numpy()
         ref = _observe(q, (st.root_lin_vel.double(), st.root_ang_vel.double()), st.dof_vel.double())
     assert torch.allclose(obs.double(), ref, atol=1e-5)
+
+
+def test_heading_planar_velocity_by_hand():
+    from padl.env.observations import heading_planar_velocity
+
+    z = torch.tensor([0.0, 0.0, 1.0])
+    y = torch.tensor([0.0, 1.0, 0.0])
+    facing_y = axis_angle_to_quat(z, torch.tensor(math.pi / 2))  # facing +y
+    # pitched forward by 30 degrees about its own y axis: the heading is unchanged
+    pitched = quat_mul(facing_y, axis_angle_to_quat(y, torch.tensor(math.pi / 6)))
+    quats = torch.stack((torch.tensor([1.0, 0.0, 0.0, 0.0]), facing_y, pitched))
+    vel = torch.tensor([[1.0, 2.0, 5.0], [1.0, 2.0, 5.0], [0.0, 1.5, -1.0]])
+    got = heading_planar_velocity(quats, vel)
+    want = torch.tensor([[1.0, 2.0], [2.0, -1.0], [1.5, 0.0]])  # (forward, left); vertical dropped
+    assert torch.allclose(got, want, atol=1e-6)

@@ -84,6 +84,39 @@ def test_tracking_reward_compares_the_pose_with_the_clip_at_the_episode_phase():
         assert env.tracking_reward(state, env.clips, env.steps)[2] == 0
 
 
+def test_tracking_reward_root_velocity_share():
+    import math
+
+    from padl.character.rotations import axis_angle_to_quat, quat_mul
+
+    library = MotionLibrary(load_dataset())
+    walk = library.index("walk")
+    cfg = SkillEnvConfig(rsi_prob=1.0, track_root_vel_weight=0.4, track_root_vel_scale=2.0)
+    with make_simulator(SimConfig(num_envs=2)) as sim:
+        env = SkillEnv(sim, library, _latents(), cfg, torch.Generator().manual_seed(3))
+        env.reset()
+        env.clips[:], env.ref_start[:], env.tracked[:] = walk, 0.2, True
+        ref = library.state(env.clips, env.ref_start)
+        state = sim.get_state()
+        state.dof_pos[:] = ref.qpos[:, 7:].float()
+        state.root_quat[:] = ref.qpos[:, 3:7].float()
+        state.root_lin_vel[:] = ref.root_lin_vel.float()
+        assert torch.allclose(env.tracking_reward(state, env.clips, env.steps), torch.ones(2), atol=1e-5)
+        # standing still where the clip walks on: the velocity share pays exp(-2 |v_ref|^2)
+        speed2 = ref.root_lin_vel[0, :2].square().sum().item()
+        assert speed2 > 0.5  # the walk clip moves at about 1 m/s
+        state.root_lin_vel[0] = 0.0
+        # the same motion with the whole character turned about z: the velocity term is unchanged
+        turn = axis_angle_to_quat(torch.tensor([0.0, 0.0, 1.0]), torch.tensor(1.0))
+        state.root_quat[1] = quat_mul(turn, state.root_quat[1])
+        c, s = math.cos(1.0), math.sin(1.0)
+        vx, vy = state.root_lin_vel[1, 0].item(), state.root_lin_vel[1, 1].item()
+        state.root_lin_vel[1, 0], state.root_lin_vel[1, 1] = c * vx - s * vy, s * vx + c * vy
+        r = env.tracking_reward(state, env.clips, env.steps)
+        assert abs(r[0].item() - (0.6 + 0.4 * math.exp(-2.0 * speed2))) < 1e-4
+        assert abs(r[1].item() - 1.0) < 1e-4
+
+
 def test_tracking_stops_at_the_end_of_a_clip_that_does_not_loop():
     library = MotionLibrary(load_dataset())
     kick = library.index("kick")
