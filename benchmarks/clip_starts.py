@@ -1,6 +1,6 @@
 """Does a skill policy carry on with one clip, e.g. walk? Episodes from that clip's states only.
 
-    python benchmarks/clip_starts.py RUN_DIR [RUN_DIR ...] --clip walk [--seconds 5] [--num-envs 64] [--seed 0]
+    python benchmarks/clip_starts.py RUN_DIR [RUN_DIR ...] --clip walk [--seconds 5] [--num-envs 64] [--seed 0] [--standing]
 
 Every episode starts from a random state of `--clip` (its z is that clip's latent)
 and is driven by the run's policy (mean action) and, as the baseline, by the zero
@@ -9,7 +9,9 @@ JSON line per run and controller: the share of episodes still up at the end, the
 mean time up, the pelvis's mean horizontal speed while up (its displacement over
 the time up), the clip's own mean root speed, and the mean RMS hinge error against
 the clip at the same phase while up (looping clips wrap; other clips count only
-while inside the clip).
+while inside the clip). `--standing`: every episode starts from the standing pose
+instead, still under the clip's z (as in `padl play`): does the policy set off?
+(no hinge error then: the standing start has no phase in the clip.)
 """
 
 from __future__ import annotations
@@ -26,8 +28,9 @@ from padl.rl.evaluate import follow_clips, open_trained_run
 
 
 @torch.no_grad()
-def clip_starts(run: Path, clip_id: str, seconds: float, num_envs: int, seed: int, zero_action: bool) -> dict:
-    sim, env, trainer = open_trained_run(run, num_envs, seed, rsi_prob=1.0)
+def clip_starts(run: Path, clip_id: str, seconds: float, num_envs: int, seed: int, zero_action: bool,
+                standing: bool = False) -> dict:
+    sim, env, trainer = open_trained_run(run, num_envs, seed, rsi_prob=0.0 if standing else 1.0)
     with sim:
         lib, dt = env.library, sim.control_dt
         clip = lib.index(clip_id)
@@ -51,12 +54,13 @@ def clip_starts(run: Path, clip_id: str, seconds: float, num_envs: int, seed: in
     time_up = steps_up * dt
     moved = (last_xy - start_xy).norm(dim=-1)
     alive = time_up > 0
+    hinge_error = None if standing else round(float(hinge.sum() / count.sum().clamp(min=1)), 4)
     return {"run": str(run), "controller": "zero action" if zero_action else "policy", "clip": clip_id,
-            "episodes": num_envs, "still_up": round(float(up.float().mean()), 4),
+            "start": "standing" if standing else "clip", "episodes": num_envs, "still_up": round(float(up.float().mean()), 4),
             "mean_time_up_s": round(float(time_up.mean()), 3),
             "speed_mps": round(float(moved[alive].sum() / time_up[alive].sum().clamp(min=1e-9)), 3),
             "clip_speed_mps": round(clip_speed, 3),
-            "rms_hinge_error_rad": round(float(hinge.sum() / count.sum().clamp(min=1)), 4)}
+            "rms_hinge_error_rad": hinge_error}
 
 
 def main() -> None:
@@ -66,12 +70,15 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=5.0, help="at most 10 (the episode length)")
     parser.add_argument("--num-envs", type=int, default=64)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--standing", action="store_true", help="start standing, under the clip's z")
     args = parser.parse_args()
     torch.set_num_threads(1)
     try:
-        print(json.dumps(clip_starts(args.runs[0], args.clip, args.seconds, args.num_envs, args.seed, True)))
+        print(json.dumps(clip_starts(args.runs[0], args.clip, args.seconds, args.num_envs, args.seed, True,
+                                     args.standing)))
         for run in args.runs:
-            print(json.dumps(clip_starts(run, args.clip, args.seconds, args.num_envs, args.seed, False)))
+            print(json.dumps(clip_starts(run, args.clip, args.seconds, args.num_envs, args.seed, False,
+                                         args.standing)))
     except PadlError as exc:  # e.g. a clip the library does not have, a run that is not a policy run
         sys.exit(f"padl: error: {exc}")
 
