@@ -34,8 +34,7 @@ def clip_starts(run: Path, clip_id: str, seconds: float, num_envs: int, seed: in
     with sim:
         lib, dt = env.library, sim.control_dt
         clip = lib.index(clip_id)
-        lib.weights = torch.zeros_like(lib.weights)
-        lib.weights[clip] = 1.0
+        lib.sample_only([clip_id])
         trainer.obs = env.reset()  # every episode from this clip now
         ends = lib.qpos[lib.start[clip], :2], lib.qpos[lib.start[clip] + lib.num_frames[clip] - 1, :2]
         clip_speed = float((ends[1] - ends[0]).norm() / lib.duration[clip])

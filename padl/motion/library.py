@@ -97,6 +97,15 @@ class MotionLibrary:
         except ValueError:
             raise PadlError(f"no clip {clip_id!r} in the motion library") from None
 
+    def sample_only(self, clip_ids: list[str]) -> None:
+        """From now on `sample_clips` draws only these clips (uniformly), e.g. to evaluate a
+        policy under one skill; the dataset's weights are replaced."""
+        chosen = [self.index(c) for c in clip_ids]
+        if not chosen:
+            raise PadlError("sample_only needs at least one clip")
+        self.weights = torch.zeros_like(self.weights)
+        self.weights[chosen] = 1.0
+
     def _frame_velocities(self) -> None:
         """Per-frame velocities by forward differences inside each clip."""
         q = self.qpos

@@ -70,15 +70,25 @@ def follow_clips(env, trainer: SkillTrainer, steps: int, zero_action: bool):
 
 @torch.no_grad()
 def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding: Path | None = None,
-                  dataset: Path | None = None) -> dict:
+                  dataset: Path | None = None, rsi_prob: float | None = None, clips: list[str] | None = None,
+                  detail: bool = False) -> dict:
     """Run the policy's mean action for `episodes` episodes on up to 32 parallel environments.
     Success: skill = no fall; facing = heading error < 15 degrees at the episode's end;
-    location = pelvis within 1 m of the target at any time; strike = the block tipped."""
+    location = pelvis within 1 m of the target at any time; strike = the block tipped.
+    `rsi_prob` overrides the run's share of reference-state starts (0: all standing, as in
+    `padl play`), `clips` restricts the episodes' skills to those clips; `detail` adds, for the
+    block tasks, the mean horizontal distance to the block at the start and the mean closest."""
     n = min(episodes, 32)
-    sim, env, trainer = open_trained_run(checkpoint, n, seed, embedding=embedding, dataset=dataset)
+    sim, env, trainer = open_trained_run(checkpoint, n, seed, rsi_prob=rsi_prob, embedding=embedding,
+                                         dataset=dataset)
     cfg = trainer.cfg
+    if clips:
+        env.library.sample_only(clips)
+        trainer.obs = env.reset()
+    block_task = env.task.num_blocks > 0
     with sim:
         done_returns, done_lengths, falls, successes = [], [], [], []
+        start_dist, closest_dist = [], []
         while len(done_returns) < episodes:
             # one round: every environment's next episode counts once, however long it runs
             # (counting episodes as they end would favour the short ones)
@@ -89,6 +99,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
             returns, lengths = torch.zeros(n), torch.zeros(n)
             reached = torch.zeros(n, dtype=torch.bool)
             open_ = torch.arange(n) < want  # episodes of this round still running
+            first = closest = _block_distance(sim.get_state()) if block_task else None
             while open_.any():
                 actions = trainer.policy.distribution(trainer.obs_norm(obs)).mean
                 step = env.step(actions)
@@ -97,6 +108,8 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
                 returns += r + trainer.task_weight * step.task_reward
                 lengths += 1
                 reached |= step.success
+                if block_task:
+                    closest = torch.minimum(closest, _block_distance(step.state))
                 for i in ((step.terminated | step.truncated) & open_).nonzero()[:, 0].tolist():
                     fell = bool(step.fell[i] | step.unstable[i])  # a physics restart is no success either
                     done_returns.append(float(returns[i]))
@@ -109,9 +122,12 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
                     else:
                         successes.append(bool(reached[i]))
                     open_[i] = False
+                    if block_task:
+                        start_dist.append(float(first[i]))
+                        closest_dist.append(float(closest[i]))
                 obs = step.obs
     fall_rate = sum(falls) / episodes
-    return {
+    out = {
         "task": cfg.task,
         "episodes": episodes,
         "success_rate": round(sum(successes) / episodes, 4),
@@ -119,3 +135,12 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
         "mean_episode_s": round(sum(done_lengths) / episodes, 4),
         "fall_rate": round(fall_rate, 4),
     }
+    if detail and block_task:
+        out["mean_start_distance_m"] = round(sum(start_dist) / episodes, 3)
+        out["mean_closest_distance_m"] = round(sum(closest_dist) / episodes, 3)
+    return out
+
+
+def _block_distance(state) -> torch.Tensor:
+    """(N,) horizontal distance from the pelvis to the (first) target block."""
+    return (state.object_pos[:, 0, :2] - state.root_pos[:, :2]).norm(dim=-1)

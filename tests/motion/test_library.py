@@ -34,6 +34,20 @@ def test_weighted_sampling(tmp_path, rng):
     assert times.min() >= 0 and times.max() <= 9 / 30 - 0.1 + 1e-9
 
 
+def test_sample_only_draws_just_the_named_clips(tmp_path, rng):
+    import pytest
+
+    from padl.errors import PadlError
+
+    lib = _library(tmp_path, [smooth_motion(rng, 10) for _ in range(3)], weights=[3.0, 1.0, 0.01])
+    lib.sample_only(["c2", "c1"])
+    draws = lib.sample_clips(6000, torch.Generator().manual_seed(0))
+    assert set(draws.tolist()) == {1, 2}
+    assert abs((draws == 2).double().mean().item() - 0.5) < 0.03  # uniform over the named clips
+    with pytest.raises(PadlError, match="no clip 'nosuch'"):
+        lib.sample_only(["nosuch"])
+
+
 def test_states_at_frames_and_between(tmp_path, rng):
     q = smooth_motion(rng, 12)
     lib = _library(tmp_path, [q])

@@ -279,3 +279,30 @@ def test_open_trained_run_loads_the_runs_networks_and_overrides_the_starts(tmp_p
             for key, value in module.state_dict().items():
                 assert torch.equal(value, saved[name][key]), (name, key)
         assert bool(env.tracked.all())  # every episode started from its clip
+
+
+def test_eval_under_fixed_starts_and_skills_reports_block_distances(tmp_path, monkeypatch):
+    from padl.rl.evaluate import evaluate_task
+    from padl.rl.trainer import make_env
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(task="location", num_envs=4, samples=32, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2),
+                      network=NetworkConfig(discriminator_hidden=(32,)))
+    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
+    with sim:
+        train_skill(env, cfg, tmp_path / "loc", progress=False)
+    real_step, seen = SkillEnv.step, []
+
+    def step(self, actions):
+        out = real_step(self, actions)
+        seen.append((self.clips.clone(), self.tracked.clone()))
+        return out
+
+    monkeypatch.setattr(SkillEnv, "step", step)
+    out = evaluate_task(tmp_path / "loc", episodes=2, rsi_prob=0.0, clips=["walk"], detail=True)
+    walk = MotionLibrary(load_dataset()).index("walk")
+    assert all((c == walk).all() and not t.any() for c, t in seen)  # only walk, every start standing
+    assert 2.0 <= out["mean_start_distance_m"] <= 8.0  # the task's target range
+    assert out["mean_closest_distance_m"] <= out["mean_start_distance_m"]
+    plain = evaluate_task(tmp_path / "loc", episodes=2)
+    assert "mean_closest_distance_m" not in plain  # `padl eval task`'s keys stay as they are

@@ -1,0 +1,48 @@
+"""`padl eval task` under fixed conditions, so that runs trained differently compare.
+
+    python benchmarks/task_eval.py RUN_DIR [RUN_DIR ...] [--episodes 32] [--seed 0] [--standing] [--clip walk ...]
+
+`padl eval task` starts each run's episodes as that run was trained (its own
+share of reference-state starts, all the dataset's clips by weight). Here every
+run gets the same starts: `--standing` = all from the standing pose (as in
+`padl play`), otherwise all from reference states; `--clip` (repeatable) = the
+episodes' skills (z and reference states) only from these clips. Prints one JSON
+line per run: `padl eval task`'s keys, the conditions, and for location and strike
+the mean horizontal distance to the block at the start and the mean closest
+distance reached.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+from padl.errors import PadlError
+from padl.rl.evaluate import evaluate_task
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("runs", nargs="+", type=Path)
+    parser.add_argument("--episodes", type=int, default=32)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--standing", action="store_true", help="every episode from the standing pose")
+    parser.add_argument("--clip", action="append", default=None, help="skill clip (repeatable)")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    try:
+        for run in args.runs:
+            result = evaluate_task(run, args.episodes, args.seed, rsi_prob=0.0 if args.standing else 1.0,
+                                   clips=args.clip, detail=True)
+            result.update(run=str(run), start="standing" if args.standing else "clip", clips=args.clip or "all")
+            print(json.dumps(result))
+    except PadlError as exc:
+        sys.exit(f"padl: error: {exc}")
+
+
+if __name__ == "__main__":
+    main()
