@@ -82,11 +82,11 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
     sim, env, trainer = open_trained_run(checkpoint, n, seed, rsi_prob=rsi_prob, embedding=embedding,
                                          dataset=dataset)
     cfg = trainer.cfg
-    if clips:
-        env.library.sample_only(clips)
-        trainer.obs = env.reset()
     block_task = env.task.num_blocks > 0
     with sim:
+        if clips:  # inside `with`: an unknown clip closes the simulator too
+            env.library.sample_only(clips)
+            trainer.obs = env.reset()
         done_returns, done_lengths, falls, successes = [], [], [], []
         start_dist, closest_dist = [], []
         while len(done_returns) < episodes:
