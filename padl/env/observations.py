@@ -24,6 +24,7 @@ from torch import Tensor
 
 from padl.character.layout import CharacterLayout
 from padl.character.rotations import (
+    heading_angle,
     quat_rotate,
     quat_to_tan_norm,
     rotate_about_z,
@@ -124,10 +125,8 @@ def compute_heading_features(
 def heading_planar_velocity(root_quat: Tensor, root_lin_vel: Tensor) -> Tensor:
     """The root's ground velocity in its own heading frame: (forward, left) in m/s.
     root_quat (N,4) wxyz and root_lin_vel (N,3) world frame -> (N,2)."""
-    fwd = quat_rotate(root_quat, torch.tensor([1.0, 0.0, 0.0], dtype=root_quat.dtype).expand(root_quat.shape[0], 3))
-    inv_len = torch.rsqrt((fwd[:, 0].square() + fwd[:, 1].square()).clamp_min(1e-12))
-    cos, sin = fwd[:, 0] * inv_len, fwd[:, 1] * inv_len
-    return rotate_about_z(root_lin_vel, cos, -sin)[:, :2]
+    h = heading_angle(root_quat)
+    return rotate_about_z(root_lin_vel, torch.cos(h), -torch.sin(h))[:, :2]
 
 
 def assemble_observation(root_height: Tensor, features: Tensor, dof_vel: Tensor, num_joints: int) -> Tensor:

@@ -99,7 +99,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
             returns, lengths = torch.zeros(n), torch.zeros(n)
             reached = torch.zeros(n, dtype=torch.bool)
             open_ = torch.arange(n) < want  # episodes of this round still running
-            first = closest = _block_distance(sim.get_state()) if block_task else None
+            first = closest = env.task.distance(sim.get_state()) if block_task else None
             while open_.any():
                 actions = trainer.policy.distribution(trainer.obs_norm(obs)).mean
                 step = env.step(actions)
@@ -109,7 +109,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
                 lengths += 1
                 reached |= step.success
                 if block_task:
-                    closest = torch.minimum(closest, _block_distance(step.state))
+                    closest = torch.minimum(closest, env.task.distance(step.state))
                 for i in ((step.terminated | step.truncated) & open_).nonzero()[:, 0].tolist():
                     fell = bool(step.fell[i] | step.unstable[i])  # a physics restart is no success either
                     done_returns.append(float(returns[i]))
@@ -139,8 +139,3 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
         out["mean_start_distance_m"] = round(sum(start_dist) / episodes, 3)
         out["mean_closest_distance_m"] = round(sum(closest_dist) / episodes, 3)
     return out
-
-
-def _block_distance(state) -> torch.Tensor:
-    """(N,) horizontal distance from the pelvis to the (first) target block."""
-    return (state.object_pos[:, 0, :2] - state.root_pos[:, :2]).norm(dim=-1)

@@ -128,6 +128,10 @@ class _BlockTask(SkillTask):
     def _up(self, state):
         return compute_block_up(state.object_quat[:, 0])
 
+    def distance(self, state):
+        """(N,) horizontal distance from the pelvis to the block (m)."""
+        return (state.object_pos[:, 0, :2] - state.root_pos[:, :2]).norm(dim=-1)
+
 
 class LocationTask(_BlockTask):
     """Go to the target block. Goal: its position relative to the pelvis (heading frame, 2-D)."""
@@ -146,7 +150,7 @@ class LocationTask(_BlockTask):
         return self._up(state) < STRIKE_TIPPED  # knocking the target over ends the episode
 
     def success(self, state):
-        return (state.object_pos[:, 0, :2] - state.root_pos[:, :2]).norm(dim=-1) < self.config.location_success_m
+        return self.distance(state) < self.config.location_success_m
 
 
 class StrikeTask(_BlockTask):
