@@ -47,6 +47,10 @@ class PPOConfig:
     update_threads: int = 0  # torch threads for the update phase (0: one per core); rollouts use 1
     task_weight_init: float = 3.0  # lambda_0 of the adaptive tasks (location, strike)
     task_weight_gain: float = 0.5  # k_p
+    # the adaptive tasks' r_target: None = the task's own (0.15 location, 0.3 strike; the paper's).
+    # Their rewards pay ~0.7 for standing still, so at the paper's targets lambda sits at its 0.5
+    # floor; a target above the reward reached drives lambda up towards its ceiling of 3
+    task_reward_target: float | None = None
     # DeepMimic-style tracking reward (SkillEnv.tracking_reward) with a weight that falls
     # linearly from track_weight to 0 over track_anneal_samples; 0 = off (the paper's choice)
     track_weight: float = 0.0
@@ -206,6 +210,7 @@ class SkillTrainer:
         self.iteration += 1
         target = self.env.task.reward_target
         if target is not None:
+            target = target if p.task_reward_target is None else p.task_reward_target
             self.task_weight = update_task_weight(self.task_weight, batch["task_reward"].mean().item(), target,
                                                   p.task_weight_gain)
         return {k: v / count for k, v in stats.items()}

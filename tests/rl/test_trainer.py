@@ -150,6 +150,31 @@ def test_eval_counts_every_environment_s_episode_once_however_long(tmp_path, mon
 import pytest  # noqa: E402
 
 
+@pytest.mark.parametrize("override", [None, 5.0])
+def test_the_task_weight_controller_steps_toward_the_configured_target(override):
+    from padl.env.tasks.rewards import update_task_weight
+    from padl.rl.trainer import make_env
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(task="location", num_envs=4, samples=32,
+                      ppo=PPOConfig(horizon=8, epochs=1, minibatches=2, task_reward_target=override),
+                      network=NetworkConfig(discriminator_hidden=(32,)))
+    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
+    with sim:
+        trainer = SkillTrainer(env, cfg)
+        weights = [trainer.task_weight]
+        for _ in range(2):
+            batch = trainer.rollout()
+            mean = batch["task_reward"].mean().item()
+            trainer.update(batch)
+            target = 0.15 if override is None else override
+            assert trainer.task_weight == update_task_weight(weights[-1], mean, target, cfg.ppo.task_weight_gain)
+            weights.append(trainer.task_weight)
+    # the location reward pays >= 0.2 r_pos + 0.8 r_vel ~ 0.7 near standing: far above the paper's 0.15
+    # (lambda falls from 3 towards its floor), below 5 (lambda stays at its ceiling)
+    assert (weights[2] < weights[1] < 3.0) if override is None else (weights == [3.0, 3.0, 3.0])
+
+
 @pytest.mark.parametrize("task", ["facing", "location", "strike"])
 def test_a_few_iterations_per_task(tmp_path, task):
     from padl.rl.trainer import make_env
