@@ -26,7 +26,7 @@ from padl.rl.networks import PRESETS, GaussianPolicy, NetworkConfig, ValueNet
 from padl.rl.normalizer import RunningNormalizer
 from padl.rl.precision import resolve_bf16
 from padl.env.tasks.rewards import update_task_weight
-from padl.env.tasks.tasks import make_task
+from padl.env.tasks.tasks import TaskConfig, make_task
 from padl.rl.ppo_math import compute_gae, ppo_policy_loss, step_reward, value_loss
 
 
@@ -75,6 +75,7 @@ class TrainConfig:
     ppo: PPOConfig = field(default_factory=PPOConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     env: SkillEnvConfig = field(default_factory=SkillEnvConfig)
+    goal: TaskConfig = field(default_factory=TaskConfig)  # the task's goal sampling, reward and success rules
 
 
 class SkillTrainer:
@@ -335,7 +336,7 @@ def make_env(cfg: "TrainConfig", library, latents: Tensor, num_envs: int | None 
 
     n = num_envs or cfg.num_envs
     generator = torch.Generator().manual_seed(cfg.seed if seed is None else seed)
-    task = make_task(cfg.task, n, generator=generator)
+    task = make_task(cfg.task, n, cfg.goal, generator=generator)
     scene = SceneConfig(blocks=[BlockConfig("red", (3.0, 0.0))] * task.num_blocks)
     sim = make_simulator(SimConfig(num_envs=n), scene)
     return sim, SkillEnv(sim, library, latents, cfg.env, generator, task)

@@ -23,6 +23,11 @@ def test_facing_reward_by_hand():
     facing = t([1.0, 0.0], [math.cos(1.2), math.sin(1.2)], [0.0, -1.0])
     r = compute_facing_reward(facing, target)
     assert r.tolist() == pytest.approx([0.5, math.cos(1.2), -1.0])
+    # the switch goal.facing_reward_cap: 1.0 pays d . d* all the way to the target direction
+    near = t([math.cos(0.1), math.sin(0.1)], [math.cos(0.9), math.sin(0.9)])
+    assert compute_facing_reward(near, t([1.0, 0.0], [1.0, 0.0]), cap=1.0).tolist() == pytest.approx(
+        [math.cos(0.1), math.cos(0.9)])
+    assert compute_facing_reward(near, t([1.0, 0.0], [1.0, 0.0])).tolist() == pytest.approx([0.5, 0.5])
 
 
 def test_approach_terms_by_hand():

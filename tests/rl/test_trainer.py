@@ -175,6 +175,29 @@ def test_the_task_weight_controller_steps_toward_the_configured_target(override)
     assert (weights[2] < weights[1] < 3.0) if override is None else (weights == [3.0, 3.0, 3.0])
 
 
+def test_the_goal_config_reaches_the_task_and_survives_a_save(tmp_path):
+    from padl.character.rotations import heading_angle
+    from padl.config import config_to_dict
+    from padl.env.tasks.tasks import TaskConfig
+    from padl.rl.trainer import make_env, train_config_from_saved
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    rewards = {}
+    for cap in (0.5, 1.0):
+        cfg = TrainConfig(task="facing", num_envs=4, goal=TaskConfig(facing_reward_cap=cap))
+        sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
+        with sim:
+            state = sim.get_state()
+            h = heading_angle(state.root_quat)
+            env.task.target[:] = torch.stack((torch.cos(h), torch.sin(h)), dim=-1)  # each faces its target
+            rewards[cap] = env.task.reward(state)
+    assert torch.allclose(rewards[0.5], torch.full((4,), 0.5)) and torch.allclose(rewards[1.0], torch.ones(4), atol=1e-5)
+    saved = config_to_dict(TrainConfig(goal=TaskConfig(facing_reward_cap=1.0)))
+    assert train_config_from_saved(saved).goal.facing_reward_cap == 1.0
+    del saved["goal"]  # runs saved before the switch: the paper's cap
+    assert train_config_from_saved(saved).goal.facing_reward_cap == 0.5
+
+
 @pytest.mark.parametrize("task", ["facing", "location", "strike"])
 def test_a_few_iterations_per_task(tmp_path, task):
     from padl.rl.trainer import make_env

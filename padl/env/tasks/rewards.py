@@ -15,10 +15,11 @@ LOCATION_NEAR = 2.0  # m: inside this radius the location reward is constant
 STRIKE_TIPPED = 0.3  # u* . up below this: the block counts as knocked over
 
 
-def compute_facing_reward(facing_dir: Tensor, target_dir: Tensor) -> Tensor:
-    """r = min(d . d*, 0.5). facing_dir (N,2) the character's facing on the floor (unit),
-    target_dir (N,2) the goal direction (unit) -> (N,)."""
-    return torch.clamp((facing_dir * target_dir).sum(-1), max=0.5)
+def compute_facing_reward(facing_dir: Tensor, target_dir: Tensor, cap: float = 0.5) -> Tensor:
+    """r = min(d . d*, cap), cap 0.5 in the paper (flat within 60 degrees of d*).
+    facing_dir (N,2) the character's facing on the floor (unit), target_dir (N,2) the goal
+    direction (unit) -> (N,)."""
+    return torch.clamp((facing_dir * target_dir).sum(-1), max=cap)
 
 
 def compute_facing_error_deg(facing_dir: Tensor, target_dir: Tensor) -> Tensor:

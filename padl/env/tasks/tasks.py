@@ -31,6 +31,9 @@ class TaskConfig:
     max_distance: float = 8.0
     facing_success_deg: float = 15.0
     location_success_m: float = 1.0
+    # r_facing = min(d . d*, cap): the paper's 0.5 pays the same anywhere within 60 degrees of d*,
+    # so nothing asks for the 15 degrees that count as success; 1.0 pays all the way to d*
+    facing_reward_cap: float = 0.5
 
 
 def _heading(state: SimState) -> tuple[Tensor, Tensor]:
@@ -97,7 +100,7 @@ class FacingTask(SkillTask):
 
     def reward(self, state):
         cos, sin = _heading(state)
-        return compute_facing_reward(torch.stack((cos, sin), dim=-1), self.target)
+        return compute_facing_reward(torch.stack((cos, sin), dim=-1), self.target, self.config.facing_reward_cap)
 
     def success(self, state):
         return self.heading_error_deg(state) < self.config.facing_success_deg
