@@ -8,8 +8,9 @@ run gets the same starts: `--standing` = all from the standing pose (as in
 `padl play`), otherwise all from reference states; `--clip` (repeatable) = the
 episodes' skills (z and reference states) only from these clips. Prints one JSON
 line per run: `padl eval task`'s keys, the conditions, and for location and strike
-the mean horizontal distance to the block at the start and the mean closest
-distance reached.
+the mean horizontal distance to the block at the start, the mean closest
+distance reached and the mean approach speed (pelvis ground velocity toward the
+block, per episode then over episodes; session 10).
 """
 
 from __future__ import annotations

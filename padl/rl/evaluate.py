@@ -11,6 +11,7 @@ from padl.embedding.space import default_checkpoint_dir
 from padl.errors import PadlError
 from padl.motion.dataset import load_dataset
 from padl.motion.library import MotionLibrary
+from padl.env.tasks.rewards import compute_heading_velocity_terms
 from padl.rl.discriminator import skill_reward
 from padl.rl.trainer import SkillTrainer, make_env, train_config_from_saved
 
@@ -77,7 +78,10 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
     location = pelvis within 1 m of the target at any time; strike = the block tipped.
     `rsi_prob` overrides the run's share of reference-state starts (0: all standing, as in
     `padl play`), `clips` restricts the episodes' skills to those clips; `detail` adds, for the
-    block tasks, the mean horizontal distance to the block at the start and the mean closest."""
+    block tasks, the mean horizontal distance to the block at the start and the mean closest,
+    and the mean approach speed: the pelvis's ground velocity along the direction to the block,
+    averaged over each episode's steps, then over episodes (a character that walks in circles
+    moves at its speed but approaches at ~0)."""
     n = min(episodes, 32)
     sim, env, trainer = open_trained_run(checkpoint, n, seed, rsi_prob=rsi_prob, embedding=embedding,
                                          dataset=dataset)
@@ -88,7 +92,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
             env.library.sample_only(clips)
             trainer.obs = env.reset()
         done_returns, done_lengths, falls, successes = [], [], [], []
-        start_dist, closest_dist = [], []
+        start_dist, closest_dist, approach_speed = [], [], []
         while len(done_returns) < episodes:
             # one round: every environment's next episode counts once, however long it runs
             # (counting episodes as they end would favour the short ones)
@@ -98,6 +102,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
             obs = trainer.obs
             returns, lengths = torch.zeros(n), torch.zeros(n)
             reached = torch.zeros(n, dtype=torch.bool)
+            approach = torch.zeros(n)
             open_ = torch.arange(n) < want  # episodes of this round still running
             first = closest = env.task.distance(sim.get_state()) if block_task else None
             while open_.any():
@@ -110,6 +115,9 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
                 reached |= step.success
                 if block_task:
                     closest = torch.minimum(closest, env.task.distance(step.state))
+                    st = step.state
+                    approach += compute_heading_velocity_terms(st.root_pos[:, :2], st.root_lin_vel[:, :2],
+                                                               st.object_pos[:, 0, :2])[1]
                 for i in ((step.terminated | step.truncated) & open_).nonzero()[:, 0].tolist():
                     fell = bool(step.fell[i] | step.unstable[i])  # a physics restart is no success either
                     done_returns.append(float(returns[i]))
@@ -125,6 +133,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
                     if block_task:
                         start_dist.append(float(first[i]))
                         closest_dist.append(float(closest[i]))
+                        approach_speed.append(float(approach[i] / lengths[i]))
                 obs = step.obs
     fall_rate = sum(falls) / episodes
     out = {
@@ -138,4 +147,5 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
     if detail and block_task:
         out["mean_start_distance_m"] = round(sum(start_dist) / episodes, 3)
         out["mean_closest_distance_m"] = round(sum(closest_dist) / episodes, 3)
+        out["mean_approach_speed_mps"] = round(sum(approach_speed) / episodes, 3)
     return out

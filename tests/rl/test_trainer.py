@@ -339,11 +339,15 @@ def test_eval_under_fixed_starts_and_skills_reports_block_distances(tmp_path, mo
     sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
     with sim:
         train_skill(env, cfg, tmp_path / "loc", progress=False)
-    real_step, seen = SkillEnv.step, []
+    real_step, seen, speeds, ends = SkillEnv.step, [], [], []
 
     def step(self, actions):
         out = real_step(self, actions)
         seen.append((self.clips.clone(), self.tracked.clone()))
+        st = out.state
+        to_block = st.object_pos[:, 0, :2] - st.root_pos[:, :2]
+        speeds.append((st.root_lin_vel[:, :2] * to_block).sum(-1) / to_block.norm(dim=-1))  # by hand
+        ends.append(out.terminated | out.truncated)
         return out
 
     monkeypatch.setattr(SkillEnv, "step", step)
@@ -352,5 +356,10 @@ def test_eval_under_fixed_starts_and_skills_reports_block_distances(tmp_path, mo
     assert all((c == walk).all() and not t.any() for c, t in seen)  # only walk, every start standing
     assert 2.0 <= out["mean_start_distance_m"] <= 8.0  # the task's target range
     assert out["mean_closest_distance_m"] <= out["mean_start_distance_m"]
+    # both episodes ran side by side in one round: each one's mean approach speed up to its end, by hand
+    v, done = torch.stack(speeds), torch.stack(ends)
+    last = [int(done[:, i].nonzero()[0]) for i in range(2)]
+    by_hand = sum(v[: k + 1, i].mean().item() for i, k in enumerate(last)) / 2
+    assert out["mean_approach_speed_mps"] == pytest.approx(by_hand, abs=1e-3)
     plain = evaluate_task(tmp_path / "loc", episodes=2)
     assert "mean_closest_distance_m" not in plain  # `padl eval task`'s keys stay as they are
