@@ -21,6 +21,7 @@ from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.env.actions import action_to_pd_targets, make_action_mapping
 from padl.env.humanoid_env import compute_fallen, non_foot_mask, physics_restarted
 from padl.env.observations import heading_planar_velocity, observation_indices, observation_size, observe_state
+from padl.env.tasks.rewards import velocity_toward
 from padl.env.tasks.tasks import SkillTask
 from padl.motion.library import MotionLibrary
 from padl.sim.base import Simulator, SimState
@@ -54,6 +55,10 @@ class SkillEnvConfig:
     # heading drifted from the clip's; 0 = pose only
     track_root_vel_weight: float = 0.0
     track_root_vel_scale: float = 2.0
+    # block tasks (location, strike): the velocity reference is instead the clip's ground speed
+    # pointed at the target block (world frame), so the share pays for walking to the block at
+    # the clip's pace; false = the clip's own direction (the skill and facing tasks always)
+    track_root_vel_toward_goal: bool = False
 
 
 def paper_env_config() -> SkillEnvConfig:
@@ -124,6 +129,9 @@ class SkillEnv:
         if cfg.track_root_vel_weight > 0:
             v = heading_planar_velocity(state.root_quat.float(), state.root_lin_vel.float())
             v_ref = heading_planar_velocity(ref.qpos[:, 3:7].float(), ref.root_lin_vel.float())
+            if cfg.track_root_vel_toward_goal and self.task.num_blocks > 0:
+                v = state.root_lin_vel[:, :2].float()
+                v_ref = velocity_toward(v_ref.norm(dim=-1), state.root_pos[:, :2], state.object_pos[:, 0, :2])
             vel = torch.exp(-cfg.track_root_vel_scale * (v - v_ref).square().sum(dim=-1))
             reward = (1 - cfg.track_root_vel_weight) * reward + cfg.track_root_vel_weight * vel
         return reward * (self.tracked & inside).float()

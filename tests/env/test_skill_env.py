@@ -1,3 +1,4 @@
+import pytest
 import torch
 
 from padl.env.skill_env import SkillEnv, SkillEnvConfig, paper_env_config
@@ -115,6 +116,48 @@ def test_tracking_reward_root_velocity_share():
         r = env.tracking_reward(state, env.clips, env.steps)
         assert abs(r[0].item() - (0.6 + 0.4 * math.exp(-2.0 * speed2))) < 1e-4
         assert abs(r[1].item() - 1.0) < 1e-4
+
+
+def test_tracking_reward_root_velocity_toward_the_block():
+    import math
+
+    from padl.env.tasks.tasks import make_task
+    from padl.sim import BlockConfig, SceneConfig
+
+    library = MotionLibrary(load_dataset())
+    walk = library.index("walk")
+    cfg = SkillEnvConfig(rsi_prob=1.0, track_root_vel_weight=1.0, track_root_vel_scale=2.0,
+                         track_root_vel_toward_goal=True)
+    scene = SceneConfig(blocks=[BlockConfig("red", (3.0, 0.0))])
+    with make_simulator(SimConfig(num_envs=3), scene) as sim:
+        env = SkillEnv(sim, library, _latents(), cfg, torch.Generator().manual_seed(3), make_task("location", 3))
+        env.reset()
+        env.clips[:], env.ref_start[:], env.tracked[:] = walk, 0.2, True
+        ref = library.state(env.clips, env.ref_start)
+        speed = ref.root_lin_vel[0, :2].norm().item()
+        state = sim.get_state()
+        state.root_pos[:, :2] = 0.0
+        state.object_pos[:, 0, :2] = torch.tensor([[3.0, 4.0], [0.0, -2.0], [-5.0, 0.0]])
+        # env 0 walks at the clip's speed straight at its block, env 1 the same speed across (+x),
+        # env 2 stands: whatever the character's or the clip's heading
+        state.root_lin_vel[:, 2] = 0.0
+        state.root_lin_vel[0, :2] = torch.tensor([0.6, 0.8]) * speed
+        state.root_lin_vel[1, :2] = torch.tensor([1.0, 0.0]) * speed
+        state.root_lin_vel[2, :2] = 0.0
+        r = env.tracking_reward(state, env.clips, env.steps)
+        expect = [1.0, math.exp(-2.0 * 2 * speed**2), math.exp(-2.0 * speed**2)]
+        assert r.tolist() == pytest.approx(expect, abs=1e-4)
+    # the skill task has no block: with the switch the reward is the clip-direction one
+    plain = SkillEnvConfig(rsi_prob=1.0, track_root_vel_weight=1.0, track_root_vel_scale=2.0)
+    rewards = []
+    for c in (cfg, plain):
+        with make_simulator(SimConfig(num_envs=2)) as sim:
+            env = SkillEnv(sim, library, _latents(), c, torch.Generator().manual_seed(3))
+            env.reset()
+            state = sim.get_state()
+            state.root_lin_vel[:, 0] += 0.7
+            rewards.append(env.tracking_reward(state, env.clips, env.steps))
+    assert torch.equal(rewards[0], rewards[1]) and (rewards[0] < 0.99).all()
 
 
 def test_tracking_stops_at_the_end_of_a_clip_that_does_not_loop():

@@ -38,6 +38,14 @@ def compute_heading_velocity_terms(root_pos: Tensor, root_vel: Tensor, target_po
     return dist, v_proj, v_perp
 
 
+def velocity_toward(speed: Tensor, root_pos: Tensor, target_pos: Tensor) -> Tensor:
+    """A ground velocity of `speed` (N,) pointed from root_pos at target_pos (N,2) -> (N,2);
+    zero where the two coincide."""
+    delta = target_pos.float() - root_pos.float()
+    dist = delta.norm(dim=-1, keepdim=True)
+    return torch.where(dist > 1e-6, speed[:, None] * delta / dist.clamp_min(1e-6), torch.zeros_like(delta))
+
+
 def compute_approach_rewards(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor) -> tuple[Tensor, Tensor, Tensor]:
     """r_pos = exp(-0.25 |x* - x|^2); r_vel = exp(-0.25 (max(0.5 - v_proj, 0) + 0.1 v_perp)).
     (N,2) each -> r_pos (N,), r_vel (N,), distance (N,)."""
