@@ -266,6 +266,16 @@ class SkillTrainer:
         for key in ("mean", "var"):
             buf = getattr(self.obs_norm, key)
             buf[:char], buf[char + goal:] = src_norm[key][:char], src_norm[key][char + src_goal:]
+            if src_goal == goal:  # the same task's goal: its statistics too
+                buf[char:char + goal] = src_norm[key][char:char + goal]
+        if src_goal != goal and goal > 0:
+            # goal inputs the source lacks: the running count is the source's (millions), so their
+            # statistics would barely move from 0 / 1; start them at this run's first observations,
+            # the variance no lower than the fresh 1 (features constant at the start, such as the
+            # block's rotation and velocities, keep unit variance)
+            var, mean = torch.var_mean(self.obs[:, char:char + goal].double(), dim=0, unbiased=False)
+            self.obs_norm.mean[char:char + goal] = mean
+            self.obs_norm.var[char:char + goal] = var.clamp_min(1.0)
         self.obs_norm.count.copy_(src_norm["count"])
         if "discriminator" in tensors:
             self.disc.load_state_dict(tensors["discriminator"])

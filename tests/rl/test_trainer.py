@@ -245,8 +245,21 @@ def test_warm_start_a_task_policy_from_the_skill_policy(tmp_path):
         a = trainer.policy.distribution(trainer.obs_norm(obs)).mean
         b = src.distribution(src_norm(skill_obs)).mean
         assert torch.allclose(a, b, atol=1e-5)
+        # the goal inputs' statistics start at this run's first observations (variance >= 1)
+        first = trainer.obs[:, 140:155].double()
+        assert torch.allclose(trainer.obs_norm.mean[140:155], first.mean(0))
+        assert torch.allclose(trainer.obs_norm.var[140:155], first.var(0, unbiased=False).clamp_min(1.0))
+        assert trainer.obs_norm.var[140:142].min() > 1.0  # the block 2-8 m away (x, y) spreads more than 1 m
         metrics = train_skill(env, cfg, tmp_path / "strike", progress=False, init=skill)
     assert metrics["samples"] == 32
+    # a strike run warm-started from a strike run keeps the source's goal statistics too
+    sim2, env2 = make_env(cfg, MotionLibrary(load_dataset()), latents)
+    with sim2:
+        again = SkillTrainer(env2, cfg)
+        strike = read_checkpoint(tmp_path / "strike")[1]
+        again.warm_start(strike)
+        assert torch.equal(again.obs_norm.mean, strike["obs_norm"]["mean"])
+        assert torch.equal(again.obs_norm.var, strike["obs_norm"]["var"])
 
 
 def test_warm_start_keeps_this_runs_fixed_std_and_copies_a_learned_one(tmp_path):
