@@ -1,0 +1,74 @@
+"""Does a policy walk straight or in circles? Path, displacement and turn rate from standing starts.
+
+    python benchmarks/turn_rate.py RUN_DIR [RUN_DIR ...] [--clip walk] [--seconds 5] [--num-envs 32] [--seed 0]
+
+Every environment starts from the standing pose under the clip's z (as in `padl play`)
+and runs the policy's mean action for `--seconds`; the run's own task supplies the goals
+(a location policy gets its blocks, 2-8 m away in random directions). Prints one JSON
+line per run, over the episodes still up at the end: `still_up`, `path_m` (ground distance
+the pelvis travelled), `displacement_m` (start to end, straight), `turn_deg_s` (mean
+signed heading change per second, + = left) and `abs_turn_deg_s` (its magnitude per
+episode, averaged). A policy whose turning follows its goal turns both ways
+(turn_deg_s well below abs_turn_deg_s); one that turns the same way whatever its goal
+has turn_deg_s = abs_turn_deg_s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+from padl.character.rotations import heading_angle
+from padl.errors import PadlError
+from padl.rl.evaluate import open_trained_run
+
+
+@torch.no_grad()
+def turn_rate(run: Path, clip: str, seconds: float, num_envs: int, seed: int) -> dict:
+    sim, env, trainer = open_trained_run(run, num_envs, seed, rsi_prob=0.0)
+    with sim:
+        env.library.sample_only([clip])
+        obs = env.reset()
+        state = sim.get_state()
+        start, last_heading = state.root_pos[:, :2].clone(), heading_angle(state.root_quat)
+        path, turn = torch.zeros(num_envs), torch.zeros(num_envs)
+        up = torch.ones(num_envs, dtype=torch.bool)
+        for _ in range(round(seconds / sim.control_dt)):
+            step = env.step(trainer.policy.distribution(trainer.obs_norm(obs)).mean)
+            obs = step.obs
+            up &= ~(step.terminated | step.truncated)
+            heading = heading_angle(step.state.root_quat)
+            change = torch.atan2(torch.sin(heading - last_heading), torch.cos(heading - last_heading))
+            last_heading = heading
+            turn += change * up
+            path += step.state.root_lin_vel[:, :2].norm(dim=-1) * sim.control_dt * up
+        displacement = (step.state.root_pos[:, :2] - start).norm(dim=-1)
+    rate = torch.rad2deg(turn[up]) / seconds
+    mean = lambda t: round(t.mean().item(), 3) if t.numel() else None  # noqa: E731
+    return {"run": str(run), "clip": clip, "seconds": seconds, "still_up": round(up.float().mean().item(), 3),
+            "path_m": mean(path[up]), "displacement_m": mean(displacement[up]), "turn_deg_s": mean(rate),
+            "abs_turn_deg_s": mean(rate.abs())}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("runs", nargs="+", type=Path)
+    p.add_argument("--clip", default="walk")
+    p.add_argument("--seconds", type=float, default=5.0)
+    p.add_argument("--num-envs", type=int, default=32)
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    try:
+        for run in args.runs:
+            print(json.dumps(turn_rate(run, args.clip, args.seconds, args.num_envs, args.seed)), flush=True)
+    except PadlError as e:
+        sys.exit(f"padl: error: {e}")
+
+
+if __name__ == "__main__":
+    main()
