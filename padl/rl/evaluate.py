@@ -8,10 +8,10 @@ import torch
 
 from padl.embedding.checkpoint import read_checkpoint
 from padl.embedding.space import default_checkpoint_dir
+from padl.env.tasks.rewards import compute_heading_velocity_terms
 from padl.errors import PadlError
 from padl.motion.dataset import load_dataset
 from padl.motion.library import MotionLibrary
-from padl.env.tasks.rewards import compute_heading_velocity_terms
 from padl.rl.discriminator import skill_reward
 from padl.rl.trainer import SkillTrainer, make_env, train_config_from_saved
 
