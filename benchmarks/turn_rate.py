@@ -24,7 +24,7 @@ import torch
 
 from padl.character.rotations import heading_angle
 from padl.errors import PadlError
-from padl.rl.evaluate import open_trained_run
+from padl.rl.evaluate import follow_clips, open_trained_run
 
 
 @torch.no_grad()
@@ -32,15 +32,13 @@ def turn_rate(run: Path, clip: str, seconds: float, num_envs: int, seed: int) ->
     sim, env, trainer = open_trained_run(run, num_envs, seed, rsi_prob=0.0)
     with sim:
         env.library.sample_only([clip])
-        obs = env.reset()
+        trainer.obs = env.reset()
         state = sim.get_state()
         start, last_heading = state.root_pos[:, :2].clone(), heading_angle(state.root_quat)
         path, turn = torch.zeros(num_envs), torch.zeros(num_envs)
-        up = torch.ones(num_envs, dtype=torch.bool)
-        for _ in range(round(seconds / sim.control_dt)):
-            step = env.step(trainer.policy.distribution(trainer.obs_norm(obs)).mean)
-            obs = step.obs
-            up &= ~(step.terminated | step.truncated)
+        up = torch.ones(num_envs, dtype=torch.bool)  # (follow_clips's own from the first step on)
+        # a fall (or a physics restart) ends "up"; no truncation within 10 s
+        for step, up, *_ in follow_clips(env, trainer, round(seconds / sim.control_dt), zero_action=False):
             heading = heading_angle(step.state.root_quat)
             change = torch.atan2(torch.sin(heading - last_heading), torch.cos(heading - last_heading))
             last_heading = heading
@@ -58,7 +56,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("runs", nargs="+", type=Path)
     p.add_argument("--clip", default="walk")
-    p.add_argument("--seconds", type=float, default=5.0)
+    p.add_argument("--seconds", type=float, default=5.0, help="at most 10 (the episode length)")
     p.add_argument("--num-envs", type=int, default=32)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()

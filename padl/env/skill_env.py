@@ -127,11 +127,13 @@ class SkillEnv:
         err = (state.dof_pos - ref.qpos[:, 7:].float()).square().sum(dim=-1)
         reward = torch.exp(-cfg.track_scale * err)
         if cfg.track_root_vel_weight > 0:
-            v = heading_planar_velocity(state.root_quat.float(), state.root_lin_vel.float())
-            v_ref = heading_planar_velocity(ref.qpos[:, 3:7].float(), ref.root_lin_vel.float())
             if cfg.track_root_vel_toward_goal and self.task.num_blocks > 0:
                 v = state.root_lin_vel[:, :2].float()
-                v_ref = velocity_toward(v_ref.norm(dim=-1), state.root_pos[:, :2], state.object_pos[:, 0, :2])
+                clip_speed = ref.root_lin_vel[:, :2].float().norm(dim=-1)
+                v_ref = velocity_toward(clip_speed, state.root_pos[:, :2], state.object_pos[:, 0, :2])
+            else:
+                v = heading_planar_velocity(state.root_quat.float(), state.root_lin_vel.float())
+                v_ref = heading_planar_velocity(ref.qpos[:, 3:7].float(), ref.root_lin_vel.float())
             vel = torch.exp(-cfg.track_root_vel_scale * (v - v_ref).square().sum(dim=-1))
             reward = (1 - cfg.track_root_vel_weight) * reward + cfg.track_root_vel_weight * vel
         return reward * (self.tracked & inside).float()

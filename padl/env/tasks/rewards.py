@@ -27,12 +27,18 @@ def compute_facing_error_deg(facing_dir: Tensor, target_dir: Tensor) -> Tensor:
     return torch.rad2deg(torch.acos((facing_dir * target_dir).sum(-1).clamp(-1, 1)))
 
 
+def _direction_to(root_pos: Tensor, target_pos: Tensor) -> tuple[Tensor, Tensor]:
+    """(N,2) each -> distance (N,) and the unit direction (N,2) from root_pos to target_pos
+    (zero where they coincide)."""
+    delta = target_pos - root_pos
+    dist = delta.norm(dim=-1)
+    return dist, delta / dist.clamp_min(1e-6)[:, None]
+
+
 def compute_heading_velocity_terms(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor) -> tuple[Tensor, Tensor, Tensor]:
     """Distance to the target and the root velocity along / across the direction to it.
     root_pos, root_vel, target_pos (N,2) -> distance (N,), v_proj (N,), v_perp (N,) >= 0."""
-    delta = target_pos - root_pos
-    dist = delta.norm(dim=-1)
-    direction = delta / dist.clamp_min(1e-6)[:, None]
+    dist, direction = _direction_to(root_pos, target_pos)
     v_proj = (root_vel * direction).sum(-1)
     v_perp = (root_vel - v_proj[:, None] * direction).norm(dim=-1)
     return dist, v_proj, v_perp
@@ -41,9 +47,8 @@ def compute_heading_velocity_terms(root_pos: Tensor, root_vel: Tensor, target_po
 def velocity_toward(speed: Tensor, root_pos: Tensor, target_pos: Tensor) -> Tensor:
     """A ground velocity of `speed` (N,) pointed from root_pos at target_pos (N,2) -> (N,2);
     zero where the two coincide."""
-    delta = target_pos.float() - root_pos.float()
-    dist = delta.norm(dim=-1, keepdim=True)
-    return torch.where(dist > 1e-6, speed[:, None] * delta / dist.clamp_min(1e-6), torch.zeros_like(delta))
+    dist, direction = _direction_to(root_pos, target_pos)
+    return torch.where((dist > 1e-6)[:, None], speed[:, None] * direction, torch.zeros_like(direction))
 
 
 def compute_approach_rewards(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor) -> tuple[Tensor, Tensor, Tensor]:
