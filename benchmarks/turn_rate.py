@@ -10,7 +10,10 @@ the pelvis travelled), `displacement_m` (start to end, straight), `turn_deg_s` (
 signed heading change per second, + = left) and `abs_turn_deg_s` (its magnitude per
 episode, averaged). A policy whose turning follows its goal turns both ways
 (turn_deg_s well below abs_turn_deg_s); one that turns the same way whatever its goal
-has turn_deg_s = abs_turn_deg_s.
+has turn_deg_s = abs_turn_deg_s. For the block tasks `toward_deg_s` is the signed turn rate
+with + = towards the side the block started on (mean of turn rate x sign of the block's
+initial bearing): a policy that steers to its block has it positive, near abs_turn_deg_s;
+one blind to its goal has it near 0.
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ def turn_rate(run: Path, clip: str, seconds: float, num_envs: int, seed: int) ->
         trainer.obs = env.reset()
         state = sim.get_state()
         start, last_heading = state.root_pos[:, :2].clone(), heading_angle(state.root_quat)
+        # block tasks: which side (+1 left, -1 right) of the heading the block starts on
+        side = torch.sign(env.task.goal_features(state)[:, 1]) if env.task.num_blocks else None
         path, turn = torch.zeros(num_envs), torch.zeros(num_envs)
         up = torch.ones(num_envs, dtype=torch.bool)  # (follow_clips's own from the first step on)
         # a fall (or a physics restart) ends "up"; no truncation within 10 s
@@ -49,7 +54,8 @@ def turn_rate(run: Path, clip: str, seconds: float, num_envs: int, seed: int) ->
     mean = lambda t: round(t.mean().item(), 3) if t.numel() else None  # noqa: E731
     return {"run": str(run), "clip": clip, "seconds": seconds, "still_up": round(up.float().mean().item(), 3),
             "path_m": mean(path[up]), "displacement_m": mean(displacement[up]), "turn_deg_s": mean(rate),
-            "abs_turn_deg_s": mean(rate.abs())}
+            "abs_turn_deg_s": mean(rate.abs()),
+            "toward_deg_s": mean(rate * side[up]) if side is not None else None}
 
 
 def main() -> None:

@@ -18,6 +18,7 @@ import torch
 from torch import Tensor
 
 from padl.character.layout import QPOS_SIZE, default_qpos
+from padl.character.rotations import heading_angle
 from padl.env.actions import action_to_pd_targets, make_action_mapping
 from padl.env.humanoid_env import compute_fallen, non_foot_mask, physics_restarted
 from padl.env.observations import heading_planar_velocity, observation_indices, observation_size, observe_state
@@ -156,7 +157,7 @@ class SkillEnv:
         rsi = torch.rand(m, generator=self.generator) < self.config.rsi_prob
         qpos = torch.where(rsi[:, None], ref.qpos, self._standing.expand(m, QPOS_SIZE))
         qvel = torch.where(rsi[:, None], ref.qvel, torch.zeros_like(ref.qvel))
-        blocks = self.task.reset(ids, qpos[:, :2])
+        blocks = self.task.reset(ids, qpos[:, :2], heading_angle(qpos[:, 3:7]))
         self.sim.reset(ids, qpos, qvel, *(blocks or ()))
         self.clips[ids] = clips
         self.steps[ids] = 0

@@ -105,6 +105,7 @@ class SkillTrainer:
     @torch.no_grad()
     def rollout(self) -> dict[str, Tensor]:
         env, h = self.env, self.cfg.ppo.horizon
+        env.task.training_samples = self.samples  # the task's curriculum, if any
         buf: dict[str, list[Tensor]] = {k: [] for k in
                                         ("obs", "actions", "logp", "values", "next_values", "s", "s2", "z", "clips", "done",
                                          "task_reward", "track_reward", "fell", "unstable")}

@@ -83,3 +83,61 @@ def test_observation_follows_a_goal_changed_by_hand():
         # the next step's pre-reset observation carries the same goal rule
         step = env.step(torch.zeros(2, env.action_size))
         assert torch.equal(step.pre_reset_obs[:, goal], env.task.goal_features(step.state))
+
+
+def test_block_angle_limit_widens_linearly_to_any_direction():
+    from padl.env.tasks.tasks import block_angle_limit_deg
+
+    assert block_angle_limit_deg(180.0, 0, 10**9) == 180.0  # the paper: any direction
+    assert block_angle_limit_deg(30.0, 0, 10**9) == 30.0  # no curriculum: fixed
+    assert block_angle_limit_deg(30.0, 1000, 0) == 30.0
+    assert block_angle_limit_deg(30.0, 1000, 400) == pytest.approx(30.0 + 150.0 * 0.4)
+    assert block_angle_limit_deg(30.0, 1000, 5000) == 180.0
+
+
+def _bearings_deg(task, heading, n):
+    """Directions (degrees, about `heading`) of the blocks task.reset places around the origin."""
+    qpos, _ = task.reset(torch.arange(n), torch.zeros(n, 2, dtype=torch.float64), torch.full((n,), heading))
+    a = torch.atan2(qpos[:, 0, 1], qpos[:, 0, 0]) - heading
+    return torch.rad2deg(torch.atan2(torch.sin(a), torch.cos(a)))
+
+
+def test_blocks_lie_within_the_angle_limit_about_the_heading():
+    from padl.env.tasks.tasks import TaskConfig
+
+    n, heading = 2000, 2.5  # radians: the half-widths are about the character's heading, not world +x
+    narrow = LocationTask(n, TaskConfig(block_angle_deg=20.0), torch.Generator().manual_seed(0))
+    b = _bearings_deg(narrow, heading, n)
+    assert b.abs().max() <= 20.0 + 1e-3 and b.abs().max() > 19.0 and (b > 0).any() and (b < 0).any()
+    paper = LocationTask(n, TaskConfig(), torch.Generator().manual_seed(0))
+    assert _bearings_deg(paper, heading, n).abs().max() > 170.0  # any direction
+    # the curriculum widens with the trainer's sample count
+    curr = StrikeTask(n, TaskConfig(block_angle_deg=20.0, block_angle_curriculum_samples=1000),
+                      torch.Generator().manual_seed(0))
+    curr.training_samples = 500
+    assert curr.angle_limit_deg() == pytest.approx(100.0)
+    b = _bearings_deg(curr, heading, n)
+    assert b.abs().max() <= 100.0 + 1e-3 and b.abs().max() > 95.0
+
+
+def test_the_trainer_drives_the_block_curriculum():
+    from padl.env.tasks.tasks import TaskConfig
+    from padl.rl.trainer import SkillTrainer
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    global LIB
+    LIB = LIB or MotionLibrary(load_dataset())
+    cfg = TrainConfig(task="location", num_envs=4, goal=TaskConfig(block_angle_deg=0.0,
+                                                                    block_angle_curriculum_samples=256))
+    cfg.ppo.horizon = 32
+    sim, env = make_env(cfg, LIB, latents)
+    with sim:
+        trainer = SkillTrainer(env, cfg)
+        assert env.task.angle_limit_deg() == 0.0
+        # the first episodes' blocks (limit 0) lie straight ahead of each character, whatever its
+        # (reference-state) heading
+        goal = env.task.goal_features(sim.get_state())
+        assert (goal[:, 0] > 1.9).all() and torch.allclose(goal[:, 1], torch.zeros(4), atol=1e-3)
+        trainer.rollout()  # 128 samples
+        trainer.rollout()  # its start saw 128 of the 256
+        assert env.task.angle_limit_deg() == pytest.approx(90.0)

@@ -34,6 +34,20 @@ class TaskConfig:
     # r_facing = min(d . d*, cap): the paper's 0.5 pays the same anywhere within 60 degrees of d*,
     # so nothing asks for the 15 degrees that count as success; 1.0 pays all the way to d*
     facing_reward_cap: float = 0.5
+    # block tasks: the block's direction lies within +-block_angle_deg of the character's heading
+    # at the episode's start (180 = any direction, the paper); with block_angle_curriculum_samples
+    # > 0 the half-width widens linearly from block_angle_deg to 180 over that many training
+    # samples (blocks ahead first: walking straight pays, circling does not)
+    block_angle_deg: float = 180.0
+    block_angle_curriculum_samples: int = 0
+
+
+def block_angle_limit_deg(start_deg: float, curriculum_samples: int, samples: int) -> float:
+    """The block directions' half-width: start_deg, widened linearly to 180 over
+    curriculum_samples training samples (0: start_deg throughout)."""
+    if curriculum_samples <= 0 or start_deg >= 180.0:
+        return min(start_deg, 180.0)
+    return min(180.0, start_deg + (180.0 - start_deg) * samples / curriculum_samples)
 
 
 def _heading(state: SimState) -> tuple[Tensor, Tensor]:
@@ -59,10 +73,12 @@ class SkillTask:
     def __init__(self, num_envs: int, config: TaskConfig | None = None, generator: torch.Generator | None = None):
         self.num_envs, self.config = num_envs, config or TaskConfig()
         self.generator = generator or torch.Generator().manual_seed(0)
+        self.training_samples = 0  # set by the trainer before each rollout (curricula)
 
-    def reset(self, ids: Tensor, root_xy: Tensor) -> tuple[Tensor, Tensor] | None:
-        """Sample goals for environments `ids` whose characters restart at root_xy (M, 2);
-        may return the blocks' (qpos (M,K,7), qvel (M,K,6)) to place."""
+    def reset(self, ids: Tensor, root_xy: Tensor, root_heading: Tensor | None = None) -> tuple[Tensor, Tensor] | None:
+        """Sample goals for environments `ids` whose characters restart at root_xy (M, 2) facing
+        root_heading (M,) radians (None: 0); may return the blocks' (qpos (M,K,7), qvel (M,K,6))
+        to place."""
         return None
 
     def goal_features(self, state: SimState) -> Tensor:
@@ -90,7 +106,7 @@ class FacingTask(SkillTask):
         self.target = torch.zeros(num_envs, 2)
         self.target[:, 0] = 1.0
 
-    def reset(self, ids, root_xy):
+    def reset(self, ids, root_xy, root_heading=None):
         a = (torch.rand(len(ids), generator=self.generator) * 2 - 1) * math.pi
         self.target[ids] = torch.stack((torch.cos(a), torch.sin(a)), dim=-1)
         return None
@@ -115,11 +131,19 @@ class _BlockTask(SkillTask):
 
     num_blocks = 1
 
-    def reset(self, ids, root_xy):
+    def angle_limit_deg(self) -> float:
+        """Half-width (degrees) of the directions blocks are placed in now, about the heading."""
+        return block_angle_limit_deg(self.config.block_angle_deg, self.config.block_angle_curriculum_samples,
+                                     self.training_samples)
+
+    def reset(self, ids, root_xy, root_heading=None):
         m = len(ids)
         dist = self.config.min_distance + torch.rand(m, generator=self.generator) * (
             self.config.max_distance - self.config.min_distance)
-        a = (torch.rand(m, generator=self.generator) * 2 - 1) * math.pi
+        limit = self.angle_limit_deg()
+        a = (torch.rand(m, generator=self.generator) * 2 - 1) * math.radians(min(limit, 180.0))
+        if limit < 180.0 and root_heading is not None:  # about the heading (180: any direction, world frame)
+            a = a + root_heading.float()
         base = root_xy.double()
         qpos = torch.zeros(m, 1, 7, dtype=torch.float64)
         qpos[:, 0, 0] = base[:, 0] + dist * torch.cos(a)
