@@ -8,6 +8,7 @@ from padl.env.tasks.rewards import (
     compute_block_up,
     compute_facing_error_deg,
     compute_facing_reward,
+    compute_facing_toward,
     compute_location_reward,
     compute_strike_reward,
     update_task_weight,
@@ -50,6 +51,32 @@ def test_location_reward_far_and_near():
     assert far.item() == pytest.approx(expected)
     near = compute_location_reward(t([0.0, 0.0], [0.0, 0.0]), t([0.0, 0.0], [5.0, 5.0]), t([1.5, 0.0], [0.0, 1.99]))
     assert near.tolist() == pytest.approx([0.8, 0.8])
+
+
+def test_facing_toward_the_target_by_hand():
+    facing = t([1.0, 0.0], [0.0, 1.0], [1.0, 0.0])
+    root = t([0.0, 0.0], [1.0, 1.0], [2.0, 2.0])
+    target = t([3.0, 4.0], [1.0, -2.0], [2.0, 2.0])  # 3-4-5 ahead-left; straight behind; coincident
+    assert compute_facing_toward(facing, root, target).tolist() == pytest.approx([0.6, -1.0, 0.0])
+
+
+def test_face_block_bonus_adds_to_the_block_rewards():
+    from padl.env.tasks.tasks import LocationTask, StrikeTask, TaskConfig
+    from padl.sim.base import SimState
+
+    def state(block_xy):  # pelvis at the origin facing +y (90 degrees about z), one upright block
+        quat = torch.tensor([[math.cos(math.pi / 4), 0, 0, math.sin(math.pi / 4)]])
+        z = torch.zeros(1, 3)
+        obj = torch.tensor([[[*block_xy, 0.5]]])
+        return SimState(z, quat, z, z, torch.zeros(1, 31), torch.zeros(1, 31), torch.zeros(1, 17, 3),
+                        torch.zeros(1, 17, 4), torch.zeros(1, 17, dtype=torch.bool), obj,
+                        torch.tensor([[[1.0, 0, 0, 0]]]), torch.zeros(1, 1, 3), torch.zeros(1, 1, 3))
+
+    for cls in (LocationTask, StrikeTask):
+        plain, bonus = cls(1), cls(1, TaskConfig(face_block_weight=0.5))
+        for xy, dot in (((0.0, 4.0), 1.0), ((4.0, 0.0), 0.0), ((-3.0, -4.0), -0.8)):
+            st = state(xy)
+            assert (bonus.reward(st) - plain.reward(st)).item() == pytest.approx(0.5 * dot, abs=1e-6)
 
 
 def test_block_up_and_strike_reward():

@@ -51,6 +51,12 @@ def velocity_toward(speed: Tensor, root_pos: Tensor, target_pos: Tensor) -> Tens
     return torch.where((dist > 1e-6)[:, None], speed[:, None] * direction, torch.zeros_like(direction))
 
 
+def compute_facing_toward(facing_dir: Tensor, root_pos: Tensor, target_pos: Tensor) -> Tensor:
+    """d . (the unit direction from root_pos to target_pos): 1 facing the target, -1 facing away,
+    0 where the two coincide. facing_dir (N,2) unit, root_pos, target_pos (N,2) -> (N,)."""
+    return (facing_dir * _direction_to(root_pos, target_pos)[1]).sum(-1)
+
+
 def compute_approach_rewards(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor) -> tuple[Tensor, Tensor, Tensor]:
     """r_pos = exp(-0.25 |x* - x|^2); r_vel = exp(-0.25 (max(0.5 - v_proj, 0) + 0.1 v_perp)).
     (N,2) each -> r_pos (N,), r_vel (N,), distance (N,)."""

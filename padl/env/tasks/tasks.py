@@ -19,6 +19,7 @@ from padl.env.tasks.rewards import (
     compute_block_up,
     compute_facing_error_deg,
     compute_facing_reward,
+    compute_facing_toward,
     compute_location_reward,
     compute_strike_reward,
 )
@@ -40,6 +41,10 @@ class TaskConfig:
     # samples (blocks ahead first: walking straight pays, circling does not)
     block_angle_deg: float = 180.0
     block_angle_curriculum_samples: int = 0
+    # block tasks: r_task += face_block_weight * (d . the direction to the block), d the
+    # character's facing: a reward for turning towards the block that a goal-blind policy (one
+    # walking in circles) cannot collect on average; 0 = the paper's rewards
+    face_block_weight: float = 0.0
 
 
 def block_angle_limit_deg(start_deg: float, curriculum_samples: int, samples: int) -> float:
@@ -155,6 +160,14 @@ class _BlockTask(SkillTask):
     def _up(self, state):
         return compute_block_up(state.object_quat[:, 0])
 
+    def face_block_bonus(self, state) -> Tensor:
+        """(N,) face_block_weight * (facing . direction to the block); zeros when the weight is 0."""
+        w = self.config.face_block_weight
+        if w == 0:
+            return state.root_pos.new_zeros(self.num_envs)
+        return w * compute_facing_toward(torch.stack(_heading(state), dim=-1), state.root_pos[:, :2],
+                                         state.object_pos[:, 0, :2])
+
     def distance(self, state):
         """(N,) horizontal distance from the pelvis to the block (m)."""
         return (state.object_pos[:, 0, :2] - state.root_pos[:, :2]).norm(dim=-1)
@@ -171,7 +184,8 @@ class LocationTask(_BlockTask):
         return _to_heading(state.object_pos[:, 0, :2] - state.root_pos[:, :2], *_heading(state))
 
     def reward(self, state):
-        return compute_location_reward(state.root_pos[:, :2], state.root_lin_vel[:, :2], state.object_pos[:, 0, :2])
+        return (compute_location_reward(state.root_pos[:, :2], state.root_lin_vel[:, :2], state.object_pos[:, 0, :2])
+                + self.face_block_bonus(state))
 
     def terminate(self, state):
         return self._up(state) < STRIKE_TIPPED  # knocking the target over ends the episode
@@ -198,8 +212,9 @@ class StrikeTask(_BlockTask):
         return torch.cat((rel, tn, lin, ang), dim=-1)
 
     def reward(self, state):
-        return compute_strike_reward(state.root_pos[:, :2], state.root_lin_vel[:, :2], state.object_pos[:, 0, :2],
-                                     state.object_quat[:, 0])
+        return (compute_strike_reward(state.root_pos[:, :2], state.root_lin_vel[:, :2], state.object_pos[:, 0, :2],
+                                      state.object_quat[:, 0])
+                + self.face_block_bonus(state))
 
     def success(self, state):
         return self._up(state) < STRIKE_TIPPED
