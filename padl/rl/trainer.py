@@ -17,6 +17,8 @@ from pathlib import Path
 import torch
 from torch import Tensor
 
+from padl.character.layout import LOWER_BODY_JOINTS, joint_hinge_indices
+from padl.character.mirror import SignedPermutation, hinge_mirror, observation_mirror
 from padl.config import config_to_dict
 from padl.errors import PadlError
 from padl.embedding.checkpoint import write_checkpoint
@@ -64,6 +66,11 @@ class PPOConfig:
     # bfloat16 products in the discriminator and value networks (padl.rl.precision): None = on
     # where the CPU multiplies bfloat16 in hardware (AMX / AVX-512 BF16), false = float32 (paper)
     bf16: bool | None = None
+    # left-right symmetry loss (padl.character.mirror): weight x mean squared difference between
+    # the policy's mean lower-body action and the mirror of its mean action in the mirrored
+    # state (goal mirrored, z kept); a policy that turns the same way whatever its goal pays
+    # for it. 0 = off (the paper's choice)
+    mirror_weight: float = 0.0
 
 
 @dataclass
@@ -98,6 +105,8 @@ class SkillTrainer:
         self.task_weight = cfg.ppo.task_weight_init if env.task.reward_target is not None else 1.0
         env.compute_tracking = cfg.ppo.track_weight > 0
         self.last_track_weight = 0.0
+        self.mirror = policy_observation_mirror(env) if cfg.ppo.mirror_weight > 0 else None
+        self.mirror_dims = torch.tensor(joint_hinge_indices(LOWER_BODY_JOINTS), dtype=torch.long)
         self.obs = env.reset()
         self.episode_len = torch.zeros(env.num_envs)
         self.finished_lengths: list[float] = []
@@ -108,7 +117,7 @@ class SkillTrainer:
         env.task.training_samples = self.samples  # the task's curriculum, if any
         buf: dict[str, list[Tensor]] = {k: [] for k in
                                         ("obs", "actions", "logp", "values", "next_values", "s", "s2", "z", "clips", "done",
-                                         "task_reward", "track_reward", "fell", "unstable")}
+                                         "task_reward", "track_reward", "fell", "unstable", "raw_obs")}
         restarts = 0
         for _ in range(h):
             self.obs_norm.update(self.obs)
@@ -118,6 +127,8 @@ class SkillTrainer:
             step = env.step(actions)
             pre_reset_obs = step.pre_reset_obs
             buf["obs"].append(x)
+            if self.mirror is not None:
+                buf["raw_obs"].append(self.obs)
             buf["actions"].append(actions)
             buf["logp"].append(dist.log_prob(actions).sum(-1))
             values = self.value(torch.cat((x, self.obs_norm(pre_reset_obs))))  # V(s) and V(s') in one pass
@@ -138,7 +149,7 @@ class SkillTrainer:
             self.finished_lengths = (self.finished_lengths + self.episode_len[ended].tolist())[-1000:]
             self.episode_len[ended] = 0
             self.obs = step.obs
-        out = {k: torch.stack(v) for k, v in buf.items()}
+        out = {k: torch.stack(v) for k, v in buf.items() if v}
         flat = lambda t: t.reshape(-1, *t.shape[2:])  # noqa: E731
         s, s2, z = flat(out["s"]), flat(out["s2"]), flat(out["z"])
         self.disc_norm.update(s)
@@ -152,7 +163,7 @@ class SkillTrainer:
         return {"obs": flat(out["obs"]), "actions": flat(out["actions"]), "logp": flat(out["logp"]),
                 "adv": flat(adv), "ret": flat(ret), "s": s, "s2": s2, "z": z, "clips": flat(out["clips"]),
                 "reward": r_skill, "task_reward": out["task_reward"], "track_reward": out["track_reward"],
-                "physics_restarts": restarts}
+                "physics_restarts": restarts, **({"raw_obs": flat(out["raw_obs"])} if "raw_obs" in out else {})}
 
     def pretrain_reference_actions(self) -> dict[str, float]:
         """Fit the policy mean to the clips' reference actions (`padl.rl.pretrain`)."""
@@ -163,6 +174,13 @@ class SkillTrainer:
         inputs, actions = reference_actions(self.env.library, self.env.actions, self.env.clip_latents,
                                             self.env.sim.control_dt)
         return fit_policy_mean(self.policy, self.obs_norm, inputs, actions, self.cfg.ppo.bc_epochs, self.cfg.ppo.bc_lr)
+
+    def mirror_loss(self, raw_obs: Tensor) -> Tensor:
+        """Mean over the samples and the lower-body actions of (mu(s) - M(mu(M s)))^2, mu the
+        policy's mean action, M the left-right mirror; both normalised with the current statistics."""
+        mean = self.policy.mean(self.obs_norm(torch.cat((raw_obs, self.mirror.obs(raw_obs)))))
+        mu, mu_mirrored = mean.chunk(2)
+        return (mu - self.mirror.actions(mu_mirrored))[:, self.mirror_dims].square().mean()
 
     def track_weight(self) -> float:
         p = self.cfg.ppo
@@ -175,15 +193,21 @@ class SkillTrainer:
         n = batch["obs"].shape[0]
         adv = (batch["adv"] - batch["adv"].mean()) / (batch["adv"].std() + 1e-8)
         lib, dt = self.env.library, self.env.sim.control_dt
-        stats = {"policy_loss": 0.0, "value_loss": 0.0, "disc_loss": 0.0}
+        stats = {"policy_loss": 0.0, "value_loss": 0.0, "disc_loss": 0.0,
+                 **({"mirror_loss": 0.0} if self.mirror is not None else {})}
         count = 0
         for _ in range(p.epochs):
             for idx in torch.randperm(n).chunk(p.minibatches):
                 logp = self.policy.log_prob(batch["obs"][idx], batch["actions"][idx])
                 pl = ppo_policy_loss(logp, batch["logp"][idx], adv[idx], p.clip)
                 vl = value_loss(self.value(batch["obs"][idx]), batch["ret"][idx])
+                loss_pv = pl + p.value_coef * vl
+                if self.mirror is not None:
+                    ml = self.mirror_loss(batch["raw_obs"][idx])
+                    loss_pv = loss_pv + p.mirror_weight * ml
+                    stats["mirror_loss"] += ml.item()
                 self.optimizer.zero_grad(set_to_none=True)
-                (pl + p.value_coef * vl).backward()
+                loss_pv.backward()
                 torch.nn.utils.clip_grad_norm_(list(self.policy.parameters()) + list(self.value.parameters()), p.grad_clip)
                 self.optimizer.step()
                 # discriminator: real = the sample's own clip; other = a different clip with the same z
@@ -339,6 +363,21 @@ def preset_config(preset: str, **kwargs) -> TrainConfig:
     env = paper_env_config() if preset == "paper" else SkillEnvConfig()
     ppo = PPOConfig(bf16=False) if preset == "paper" else PPOConfig()  # the paper's float32
     return TrainConfig(network=NetworkConfig(preset=preset), env=env, ppo=ppo, **kwargs)
+
+
+@dataclass(frozen=True)
+class PolicyMirror:
+    obs: SignedPermutation  # the policy's input: character observation, goal, z (kept)
+    actions: SignedPermutation
+
+
+def policy_observation_mirror(env: SkillEnv) -> PolicyMirror:
+    """The left-right mirror of `env`'s policy inputs and actions (padl.character.mirror)."""
+    goal = SignedPermutation.signs(tuple(env.task.goal_mirror_sign))
+    if goal.perm.numel() != env.goal_dim:
+        raise PadlError(f"the {env.task.name} task has no mirror for its goal")
+    latent = SignedPermutation.signs((1.0,) * env.latent_dim)
+    return PolicyMirror(SignedPermutation.concat(observation_mirror(), goal, latent), hinge_mirror())
 
 
 def make_env(cfg: "TrainConfig", library, latents: Tensor, num_envs: int | None = None, seed: int | None = None):

@@ -1,3 +1,4 @@
+import pytest
 import torch
 
 from padl.embedding.checkpoint import read_checkpoint
@@ -147,7 +148,6 @@ def test_eval_counts_every_environment_s_episode_once_however_long(tmp_path, mon
     assert abs(out["mean_episode_s"] - (30 + 1 + 1 + 1) / 4 / 30) < 1e-6
 
 
-import pytest  # noqa: E402
 
 
 @pytest.mark.parametrize("override", [None, 5.0])
@@ -376,3 +376,63 @@ def test_eval_under_fixed_starts_and_skills_reports_block_distances(tmp_path, mo
     assert out["mean_approach_speed_mps"] == pytest.approx(by_hand, abs=1e-3)
     plain = evaluate_task(tmp_path / "loc", episodes=2)
     assert "mean_closest_distance_m" not in plain  # `padl eval task`'s keys stay as they are
+
+
+def test_policy_mirror_maps_a_mirrored_scene_onto_its_observation():
+    """A location scene and its mirror image (character and block): the policy inputs of the
+    second are those of the first, mirrored (exact entries; z kept)."""
+    from padl.character.mirror import exact_obs_mask, mirror_root_and_hinges
+    from padl.env.observations import observe_state
+    from padl.rl.trainer import make_env, policy_observation_mirror
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    lib = MotionLibrary(load_dataset())
+    sim, env = make_env(TrainConfig(task="location", num_envs=4), lib, latents)
+    with sim:
+        _, _, ref = lib.reference_state_init(2, torch.Generator().manual_seed(2))
+        mq, mv = mirror_root_and_hinges(ref.qpos, ref.qvel)
+        blocks = torch.zeros(4, 1, 7, dtype=torch.float64)
+        blocks[:, 0, 3] = 1.0
+        blocks[:2, 0, :3] = ref.qpos[:, :3] + torch.tensor([[2.0, 3.0, 0.0], [-1.0, -4.0, 0.0]], dtype=torch.float64)
+        blocks[:, 0, 2] = 0.5
+        blocks[2:, 0, :3] = blocks[:2, 0, :3] * torch.tensor([1.0, -1.0, 1.0], dtype=torch.float64)
+        sim.reset(torch.arange(4), torch.cat((ref.qpos, mq)), torch.cat((ref.qvel, mv)), blocks,
+                  torch.zeros(4, 1, 6, dtype=torch.float64))
+        env.clips[:] = torch.tensor([3, 5, 3, 5])  # the same z for a state and its mirror
+        env._char_obs = observe_state(sim.get_state(), env.obs_indices)  # the observation of the new states
+        obs = env.observation()
+        mirror = policy_observation_mirror(env)
+        exact = torch.cat((exact_obs_mask(), torch.ones(env.goal_dim + env.latent_dim, dtype=torch.bool)))
+        assert (mirror.obs(obs[:2]) - obs[2:])[:, exact].abs().max() < 1e-4
+        goal = slice(env.char_obs_size, env.char_obs_size + 2)
+        assert (obs[:2, goal][:, 1] * obs[2:, goal][:, 1] < 0).all()  # the block on the other side
+
+
+def test_mirror_loss_by_hand_and_it_trains(tmp_path):
+    from padl.rl.trainer import make_env
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(task="location", num_envs=4, ppo=PPOConfig(horizon=8, epochs=1, minibatches=1, mirror_weight=1.0),
+                      network=NetworkConfig(discriminator_hidden=(32,)))
+    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
+    with sim:
+        trainer = SkillTrainer(env, cfg)
+        torch.nn.init.normal_(trainer.policy.mean[-1].weight, std=0.1)  # an asymmetric policy
+        first = trainer.obs.clone()
+        batch = trainer.rollout()
+        raw = batch["raw_obs"]
+        assert raw.shape == (32, env.obs_size) and torch.equal(raw[:4], first)  # the raw inputs, step by step
+        mu = trainer.policy.mean(trainer.obs_norm(raw))
+        mu_m = trainer.policy.mean(trainer.obs_norm(trainer.mirror.obs(raw)))
+        legs = trainer.mirror_dims
+        by_hand = (mu - trainer.mirror.actions(mu_m))[:, legs].square().mean()
+        loss = trainer.mirror_loss(raw)
+        assert loss.item() == pytest.approx(by_hand.item(), rel=1e-5) and loss.item() > 1e-3
+        opt = torch.optim.Adam(trainer.policy.parameters(), lr=1e-3)
+        for _ in range(20):
+            opt.zero_grad()
+            trainer.mirror_loss(raw).backward()
+            opt.step()
+        assert trainer.mirror_loss(raw).item() < 0.5 * loss.item()
+        stats = trainer.update(batch)
+        assert stats["mirror_loss"] > 0

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from padl.character.mirror import PSEUDO_SIGN, TAN_NORM_SIGN, VECTOR_SIGN
 from padl.character.rotations import heading_angle, quat_to_tan_norm, rotate_about_z
 from padl.env.tasks.rewards import (
     STRIKE_TIPPED,
@@ -72,6 +73,8 @@ class SkillTask:
 
     name = "skill"
     goal_dim = 0
+    # the goal features under the character's left-right mirror (padl.character.mirror): signs
+    goal_mirror_sign: tuple[float, ...] = ()
     num_blocks = 0
     reward_target: float | None = None
 
@@ -105,6 +108,7 @@ class FacingTask(SkillTask):
 
     name = "facing"
     goal_dim = 2
+    goal_mirror_sign = (1.0, -1.0)
 
     def __init__(self, num_envs, config=None, generator=None):
         super().__init__(num_envs, config, generator)
@@ -178,6 +182,7 @@ class LocationTask(_BlockTask):
 
     name = "location"
     goal_dim = 2
+    goal_mirror_sign = (1.0, -1.0)
     reward_target = 0.15
 
     def goal_features(self, state):
@@ -200,6 +205,7 @@ class StrikeTask(_BlockTask):
 
     name = "strike"
     goal_dim = 15
+    goal_mirror_sign = VECTOR_SIGN + TAN_NORM_SIGN + VECTOR_SIGN + PSEUDO_SIGN  # position, rotation, velocities
     reward_target = 0.3
 
     def goal_features(self, state):
