@@ -1,6 +1,6 @@
 """Does a policy walk straight or in circles? Path, displacement and turn rate from standing starts.
 
-    python benchmarks/turn_rate.py RUN_DIR [RUN_DIR ...] [--clip walk] [--seconds 5] [--num-envs 32] [--seed 0]
+    python benchmarks/turn_rate.py RUN_DIR [RUN_DIR ...] [--clip walk] [--seconds 5] [--num-envs 32] [--seed 0] [--blind]
 
 Every environment starts from the standing pose under the clip's z (as in `padl play`)
 and runs the policy's mean action for `--seconds`; the run's own task supplies the goals
@@ -13,7 +13,8 @@ episode, averaged). A policy whose turning follows its goal turns both ways
 has turn_deg_s = abs_turn_deg_s. For the block tasks `toward_deg_s` is the signed turn rate
 with + = towards the side the block started on (mean of turn rate x sign of the block's
 initial bearing): a policy that steers to its block has it positive, near abs_turn_deg_s;
-one blind to its goal has it near 0.
+one blind to its goal has it near 0. `--blind` zeroes the policy's first-layer weights on its
+goal inputs first: a turn that survives it does not come from the goal at all.
 """
 
 from __future__ import annotations
@@ -31,9 +32,11 @@ from padl.rl.evaluate import follow_clips, open_trained_run
 
 
 @torch.no_grad()
-def turn_rate(run: Path, clip: str, seconds: float, num_envs: int, seed: int) -> dict:
+def turn_rate(run: Path, clip: str, seconds: float, num_envs: int, seed: int, blind: bool = False) -> dict:
     sim, env, trainer = open_trained_run(run, num_envs, seed, rsi_prob=0.0)
     with sim:
+        if blind:
+            trainer.policy.mean[0].weight[:, env.char_obs_size:env.char_obs_size + env.goal_dim] = 0.0
         env.library.sample_only([clip])
         trainer.obs = env.reset()
         state = sim.get_state()
@@ -52,7 +55,7 @@ def turn_rate(run: Path, clip: str, seconds: float, num_envs: int, seed: int) ->
         displacement = (step.state.root_pos[:, :2] - start).norm(dim=-1)
     rate = torch.rad2deg(turn[up]) / seconds
     mean = lambda t: round(t.mean().item(), 3) if t.numel() else None  # noqa: E731
-    return {"run": str(run), "clip": clip, "seconds": seconds, "still_up": round(up.float().mean().item(), 3),
+    return {"run": str(run), **({"blind": True} if blind else {}), "clip": clip, "seconds": seconds, "still_up": round(up.float().mean().item(), 3),
             "path_m": mean(path[up]), "displacement_m": mean(displacement[up]), "turn_deg_s": mean(rate),
             "abs_turn_deg_s": mean(rate.abs()),
             "toward_deg_s": mean(rate * side[up]) if side is not None else None}
@@ -65,11 +68,12 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=5.0, help="at most 10 (the episode length)")
     p.add_argument("--num-envs", type=int, default=32)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--blind", action="store_true", help="zero the policy's weights on its goal inputs")
     args = p.parse_args()
     torch.set_num_threads(1)
     try:
         for run in args.runs:
-            print(json.dumps(turn_rate(run, args.clip, args.seconds, args.num_envs, args.seed)), flush=True)
+            print(json.dumps(turn_rate(run, args.clip, args.seconds, args.num_envs, args.seed, args.blind)), flush=True)
     except PadlError as e:
         sys.exit(f"padl: error: {e}")
 
