@@ -3,7 +3,7 @@
     python benchmarks/reward_breakdown.py RUN_DIR [--policy-from RUN_DIR2] [--dataset DIR] \
         [--steps 300] [--num-envs 64] [--seed 0]
 
-Runs RUN_DIR's environment (its task, reference-state starts, blocks) with the policy
+Runs RUN_DIR's environment (its task, reference-state starts, blocks in any direction) with the policy
 *sampling* its actions as in training, for `--steps` control steps, and prints one JSON
 line: the mean per-step task reward, skill reward (RUN_DIR's discriminator), tracking
 reward, the falls and the episodes the task ended (a knocked-over location block), and

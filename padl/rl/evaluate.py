@@ -20,7 +20,8 @@ def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: f
                      embedding: Path | None = None, dataset: Path | None = None):
     """A training run's environment and trainer with its policy, discriminator, normalisers and
     task weight loaded (value and optimisers fresh), for evaluation and measurements.
-    `rsi_prob` overrides the run's share of reference-state starts. -> (sim, env, trainer);
+    `rsi_prob` overrides the run's share of reference-state starts; blocks are placed in any
+    direction whatever the run's training curriculum (goal.block_angle_deg). -> (sim, env, trainer);
     close `sim` when done."""
     config, tensors, _ = read_checkpoint(checkpoint)
     if "train" not in config:
@@ -31,6 +32,8 @@ def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: f
     cfg = train_config_from_saved(config["train"])
     if rsi_prob is not None:
         cfg.env.rsi_prob = rsi_prob
+    # a training curriculum's narrower block directions are not the task: measure on all of them
+    cfg.goal.block_angle_deg, cfg.goal.block_angle_curriculum_samples = 180.0, 0
     latents = read_checkpoint(embedding or default_checkpoint_dir())[1]["clip_latents"]
     torch.manual_seed(seed)
     sim, env = make_env(cfg, MotionLibrary(load_dataset(dataset)), latents, num_envs=num_envs, seed=seed)

@@ -436,3 +436,23 @@ def test_mirror_loss_by_hand_and_it_trains(tmp_path):
         assert trainer.mirror_loss(raw).item() < 0.5 * loss.item()
         stats = trainer.update(batch)
         assert stats["mirror_loss"] > 0
+
+
+def test_evaluation_places_blocks_in_any_direction_whatever_the_curriculum(tmp_path):
+    from padl.env.tasks.tasks import TaskConfig
+    from padl.rl.evaluate import open_trained_run
+    from padl.rl.trainer import make_env
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(task="location", num_envs=4, samples=32, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2),
+                      network=NetworkConfig(discriminator_hidden=(32,)),
+                      goal=TaskConfig(block_angle_deg=10.0, block_angle_curriculum_samples=10**9, face_block_weight=0.5))
+    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
+    with sim:
+        assert env.task.angle_limit_deg() == 10.0
+        train_skill(env, cfg, tmp_path / "loc", progress=False)
+    sim, env, _ = open_trained_run(tmp_path / "loc", num_envs=64, rsi_prob=0.0)
+    with sim:
+        assert env.task.angle_limit_deg() == 180.0 and env.task.config.face_block_weight == 0.5  # the run's reward
+        goal = env.task.goal_features(sim.get_state())
+        assert (goal[:, 0] < 0).any()  # some blocks behind the character
