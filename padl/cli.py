@@ -267,7 +267,8 @@ def _cmd_train(args: argparse.Namespace) -> None:
         raise PadlError(str(exc)) from None
     with sim:
         try:
-            metrics = train_skill(env, cfg, out, resume=args.resume, init=init)
+            metrics = train_skill(env, cfg, out, resume=args.resume, init=init,
+                                  init_task=init_config["train"]["task"] if init_config else None)
         except ValueError as exc:
             raise PadlError(str(exc)) from None
     metrics.pop("history", None)

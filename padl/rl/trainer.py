@@ -258,14 +258,19 @@ class SkillTrainer:
             "episode_len": self.episode_len.clone(), "finished_lengths": torch.tensor(self.finished_lengths[-1000:]),
         }
 
-    def warm_start(self, tensors: dict) -> None:
+    def warm_start(self, tensors: dict, source_task: str | None = None) -> None:
         """Start from another run's networks (e.g. a task policy from the skill policy):
         layers are copied; the first layers' goal inputs, which the source may not have,
-        start at zero, so the warm-started policy first acts like the source. A slim export
+        start at zero, so the warm-started policy first acts like the source. Between tasks
+        whose goals both hold the target's ground position (`target_xy_dims`: location and
+        strike), given the source's task name, those two inputs' weights and statistics are
+        carried over (a strike policy from a location policy keeps its steering). A slim export
         (`padl.rl.export`: policy and normaliser only) leaves the value network and the
         discriminator at their fresh initialisation. A fixed action std stays this run's
         (`network.log_std`, `network.log_std_lower_body`); a learned one is copied."""
         char, lat, goal = self.env.char_obs_size, self.env.latent_dim, self.env.goal_dim
+        src_goal = tensors["obs_norm"]["mean"].numel() - char - lat
+        carried = carried_goal_inputs(source_task, src_goal, self.env.task)  # this run's goal index -> source's
         for name, net in (("policy", self.policy), ("value", self.value)):
             if name not in tensors:
                 continue
@@ -277,22 +282,15 @@ class SkillTrainer:
                 if dst[key].shape == value.shape:
                     dst[key] = value.clone()
                 elif key.endswith("0.weight") and value.shape[0] == dst[key].shape[0]:
-                    src_goal = value.shape[1] - char - lat
                     w = torch.zeros_like(dst[key])
                     w[:, :char], w[:, char + goal:] = value[:, :char], value[:, char + src_goal:]
-                    if src_goal == goal:
-                        w[:, char:char + goal] = value[:, char:char + goal]
+                    for d, src_d in carried.items():
+                        w[:, char + d] = value[:, char + src_d]
                     dst[key] = w
                 else:
                     raise ValueError(f"cannot warm-start {name}.{key}: shapes {tuple(value.shape)} vs {tuple(dst[key].shape)}")
             net.load_state_dict(dst)
         src_norm = tensors["obs_norm"]
-        src_goal = src_norm["mean"].numel() - char - lat
-        for key in ("mean", "var"):
-            buf = getattr(self.obs_norm, key)
-            buf[:char], buf[char + goal:] = src_norm[key][:char], src_norm[key][char + src_goal:]
-            if src_goal == goal:  # the same task's goal: its statistics too
-                buf[char:char + goal] = src_norm[key][char:char + goal]
         if src_goal != goal and goal > 0:
             # goal inputs the source lacks: the running count is the source's (millions), so their
             # statistics would barely move from 0 / 1; start them at this run's first observations,
@@ -301,6 +299,11 @@ class SkillTrainer:
             var, mean = torch.var_mean(self.obs[:, char:char + goal].double(), dim=0, unbiased=False)
             self.obs_norm.mean[char:char + goal] = mean
             self.obs_norm.var[char:char + goal] = var.clamp_min(1.0)
+        for key in ("mean", "var"):
+            buf = getattr(self.obs_norm, key)
+            buf[:char], buf[char + goal:] = src_norm[key][:char], src_norm[key][char + src_goal:]
+            for d, src_d in carried.items():  # the source's statistics of the goal inputs carried over
+                buf[char + d] = src_norm[key][char + src_d]
         self.obs_norm.count.copy_(src_norm["count"])
         if "discriminator" in tensors:
             self.disc.load_state_dict(tensors["discriminator"])
@@ -365,6 +368,20 @@ def preset_config(preset: str, **kwargs) -> TrainConfig:
     return TrainConfig(network=NetworkConfig(preset=preset), env=env, ppo=ppo, **kwargs)
 
 
+def carried_goal_inputs(source_task: str | None, source_goal_dim: int, task) -> dict[int, int]:
+    """Which goal inputs a warm start copies from its source: this run's goal index -> the
+    source's. The same goal size: all of them (the same task, or one the caller vouches for);
+    otherwise the target's ground position where both tasks' goals hold one."""
+    from padl.env.tasks.tasks import TASKS
+
+    if source_goal_dim == task.goal_dim:
+        return {d: d for d in range(task.goal_dim)}
+    source = TASKS.get(source_task) if source_task else None
+    if source is None or source.target_xy_dims is None or task.target_xy_dims is None:
+        return {}
+    return dict(zip(task.target_xy_dims, source.target_xy_dims))
+
+
 @dataclass(frozen=True)
 class PolicyMirror:
     obs: SignedPermutation  # the policy's input: character observation, goal, z (kept)
@@ -393,10 +410,10 @@ def make_env(cfg: "TrainConfig", library, latents: Tensor, num_envs: int | None 
 
 
 def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = True, resume: bool = False,
-                init: dict | None = None) -> dict:
+                init: dict | None = None, init_task: str | None = None) -> dict:
     """Train until `cfg.samples` control samples; checkpoint at the end (and every ~5 minutes).
     With `resume`, continue the run saved in `out` exactly where it stopped; with `init`
-    (another run's tensors), warm-start the networks from it."""
+    (another run's tensors, trained on `init_task`), warm-start the networks from it."""
     from tqdm import tqdm
 
     from padl.embedding.checkpoint import read_checkpoint
@@ -411,7 +428,7 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
         extra = {k: saved[k] for k in ("reference_action_fit",) if k in saved}
     else:
         if init is not None:
-            trainer.warm_start(init)
+            trainer.warm_start(init, init_task)
         if cfg.ppo.bc_epochs > 0:
             extra["reference_action_fit"] = trainer.pretrain_reference_actions()
     from torch.utils.tensorboard import SummaryWriter

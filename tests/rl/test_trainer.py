@@ -456,3 +456,34 @@ def test_evaluation_places_blocks_in_any_direction_whatever_the_curriculum(tmp_p
         assert env.task.angle_limit_deg() == 180.0 and env.task.config.face_block_weight == 0.5  # the run's reward
         goal = env.task.goal_features(sim.get_state())
         assert (goal[:, 0] < 0).any()  # some blocks behind the character
+
+
+def test_a_strike_warm_start_from_location_keeps_the_target_position_inputs(tmp_path):
+    from padl.rl.trainer import make_env
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    lib = MotionLibrary(load_dataset())
+    net = NetworkConfig(discriminator_hidden=(32,))
+    sim, env = make_env(TrainConfig(task="location", num_envs=4, network=net), lib, latents)
+    with sim:
+        source = SkillTrainer(env, TrainConfig(task="location", num_envs=4, network=net))
+        with torch.no_grad():
+            source.policy.mean[0].weight.normal_()
+        source.obs_norm.update(torch.randn(50, env.obs_size) * 3 + 1)
+        tensors = source.state_tensors()
+    char, lat = env.char_obs_size, env.latent_dim
+    for source_task, carried in (("location", True), (None, False)):
+        cfg = TrainConfig(task="strike", num_envs=4, network=net)
+        sim, env = make_env(cfg, lib, latents)
+        with sim:
+            trainer = SkillTrainer(env, cfg)
+            trainer.warm_start(tensors, source_task)
+            w, src_w = trainer.policy.mean[0].weight, tensors["policy"]["mean.0.weight"]
+            assert torch.equal(w[:, :char], src_w[:, :char]) and torch.equal(w[:, char + 15:], src_w[:, char + 2:])
+            assert not w[:, char + 2:char + 15].any()  # the block's height, rotation, velocities: new
+            if carried:  # heading-frame x, y of the block: the location goal's two inputs
+                assert torch.equal(w[:, char:char + 2], src_w[:, char:char + 2])
+                assert torch.equal(trainer.obs_norm.mean[char:char + 2], tensors["obs_norm"]["mean"][char:char + 2])
+            else:
+                assert not w[:, char:char + 2].any()
+            assert torch.equal(trainer.obs_norm.mean[char + 15:], tensors["obs_norm"]["mean"][char + 2:])

@@ -75,6 +75,9 @@ class SkillTask:
     goal_dim = 0
     # the goal features under the character's left-right mirror (padl.character.mirror): signs
     goal_mirror_sign: tuple[float, ...] = ()
+    # the goal entries that hold the target's ground position relative to the pelvis (heading
+    # frame x, y), where the goal has one: a warm start between such tasks carries them over
+    target_xy_dims: tuple[int, int] | None = None
     num_blocks = 0
     reward_target: float | None = None
 
@@ -183,6 +186,7 @@ class LocationTask(_BlockTask):
     name = "location"
     goal_dim = 2
     goal_mirror_sign = (1.0, -1.0)
+    target_xy_dims = (0, 1)
     reward_target = 0.15
 
     def goal_features(self, state):
@@ -206,6 +210,7 @@ class StrikeTask(_BlockTask):
     name = "strike"
     goal_dim = 15
     goal_mirror_sign = VECTOR_SIGN + TAN_NORM_SIGN + VECTOR_SIGN + PSEUDO_SIGN  # position, rotation, velocities
+    target_xy_dims = (0, 1)
     reward_target = 0.3
 
     def goal_features(self, state):
