@@ -471,7 +471,7 @@ def test_a_strike_warm_start_from_location_keeps_the_target_position_inputs(tmp_
             source.policy.mean[0].weight.normal_()
         source.obs_norm.update(torch.randn(50, env.obs_size) * 3 + 1)
         tensors = source.state_tensors()
-    char, lat = env.char_obs_size, env.latent_dim
+    char = env.char_obs_size
     for source_task, carried in (("location", True), (None, False)):
         cfg = TrainConfig(task="strike", num_envs=4, network=net)
         sim, env = make_env(cfg, lib, latents)
