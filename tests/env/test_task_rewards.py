@@ -51,6 +51,10 @@ def test_location_reward_far_and_near():
     assert far.item() == pytest.approx(expected)
     near = compute_location_reward(t([0.0, 0.0], [0.0, 0.0]), t([0.0, 0.0], [5.0, 5.0]), t([1.5, 0.0], [0.0, 1.99]))
     assert near.tolist() == pytest.approx([0.8, 0.8])
+    # goal.location_near_m: a smaller flat zone pays the approach formula down to it
+    at_1_5 = compute_location_reward(t([0.0, 0.0]), t([0.0, 0.0]), t([1.5, 0.0]), near=1.0)
+    assert at_1_5.item() == pytest.approx(0.2 * math.exp(-0.25 * 2.25) + 0.8 * math.exp(-0.25 * 0.5))
+    assert compute_location_reward(t([0.0, 0.0]), t([0.0, 0.0]), t([0.9, 0.0]), near=1.0).item() == pytest.approx(0.8)
 
 
 def test_facing_toward_the_target_by_hand():
@@ -77,6 +81,10 @@ def test_face_block_bonus_adds_to_the_block_rewards():
         for xy, dot in (((0.0, 4.0), 1.0), ((4.0, 0.0), 0.0), ((-3.0, -4.0), -0.8)):
             st = state(xy)
             assert (bonus.reward(st) - plain.reward(st)).item() == pytest.approx(0.5 * dot, abs=1e-6)
+    st = state((0.0, 1.5))  # 1.5 m away, standing: inside the paper's flat 2 m, outside a 1 m one
+    assert LocationTask(1).reward(st).item() == pytest.approx(0.8)
+    near = LocationTask(1, TaskConfig(location_near_m=1.0)).reward(st).item()
+    assert near == pytest.approx(0.2 * math.exp(-0.25 * 2.25) + 0.8 * math.exp(-0.25 * 0.5), abs=1e-6)
 
 
 def test_block_up_and_strike_reward():

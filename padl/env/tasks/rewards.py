@@ -66,10 +66,11 @@ def compute_approach_rewards(root_pos: Tensor, root_vel: Tensor, target_pos: Ten
     return r_pos, r_vel, dist
 
 
-def compute_location_reward(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor) -> Tensor:
-    """r = 0.2 r_pos + 0.8 r_vel while |x* - x| > 2 m, else 0.8. (N,2) each -> (N,)."""
+def compute_location_reward(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor, near: float = LOCATION_NEAR) -> Tensor:
+    """r = 0.2 r_pos + 0.8 r_vel while |x* - x| > near (2 m in the paper), else 0.8.
+    (N,2) each -> (N,)."""
     r_pos, r_vel, dist = compute_approach_rewards(root_pos, root_vel, target_pos)
-    return torch.where(dist > LOCATION_NEAR, 0.2 * r_pos + 0.8 * r_vel, torch.full_like(dist, 0.8))
+    return torch.where(dist > near, 0.2 * r_pos + 0.8 * r_vel, torch.full_like(dist, 0.8))
 
 
 def compute_block_up(block_quat: Tensor) -> Tensor:

@@ -46,6 +46,9 @@ class TaskConfig:
     # character's facing: a reward for turning towards the block that a goal-blind policy (one
     # walking in circles) cannot collect on average; 0 = the paper's rewards
     face_block_weight: float = 0.0
+    # location: the radius inside which r_task is a flat 0.8 (the paper's 2 m). Success needs
+    # 1 m, so at 2 m the last metre pays nothing (and knocking the block over ends the episode)
+    location_near_m: float = 2.0
 
 
 def block_angle_limit_deg(start_deg: float, curriculum_samples: int, samples: int) -> float:
@@ -193,7 +196,8 @@ class LocationTask(_BlockTask):
         return _to_heading(state.object_pos[:, 0, :2] - state.root_pos[:, :2], *_heading(state))
 
     def reward(self, state):
-        return (compute_location_reward(state.root_pos[:, :2], state.root_lin_vel[:, :2], state.object_pos[:, 0, :2])
+        return (compute_location_reward(state.root_pos[:, :2], state.root_lin_vel[:, :2], state.object_pos[:, 0, :2],
+                                        self.config.location_near_m)
                 + self.face_block_bonus(state))
 
     def terminate(self, state):
