@@ -22,7 +22,7 @@ from pathlib import Path
 
 import torch
 
-from padl.character.rotations import heading_angle
+from padl.character.rotations import heading_angle, wrap_angle
 from padl.embedding.checkpoint import read_checkpoint
 from padl.errors import PadlError
 from padl.rl.discriminator import skill_reward
@@ -48,7 +48,7 @@ def breakdown(run: Path, policy_from: Path | None, dataset: Path | None, steps: 
             sums["skill_reward"] += skill_reward(logits).mean().item()
             sums["track_reward"] += step.track_reward.mean().item()
             heading = heading_angle(step.state.root_quat)
-            change = torch.atan2(torch.sin(heading - last), torch.cos(heading - last))
+            change = wrap_angle(heading - last)
             last = heading
             going = ~(step.terminated | step.truncated)  # a reset's jump in heading is no turn
             sums["turn"] += change[going].mean().item() if going.any() else 0.0

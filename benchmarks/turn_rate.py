@@ -26,7 +26,7 @@ from pathlib import Path
 
 import torch
 
-from padl.character.rotations import heading_angle
+from padl.character.rotations import heading_angle, wrap_angle
 from padl.errors import PadlError
 from padl.rl.evaluate import follow_clips, open_trained_run
 
@@ -48,7 +48,7 @@ def turn_rate(run: Path, clip: str, seconds: float, num_envs: int, seed: int, bl
         # a fall (or a physics restart) ends "up"; no truncation within 10 s
         for step, up, *_ in follow_clips(env, trainer, round(seconds / sim.control_dt), zero_action=False):
             heading = heading_angle(step.state.root_quat)
-            change = torch.atan2(torch.sin(heading - last_heading), torch.cos(heading - last_heading))
+            change = wrap_angle(heading - last_heading)
             last_heading = heading
             turn += change * up
             path += step.state.root_lin_vel[:, :2].norm(dim=-1) * sim.control_dt * up

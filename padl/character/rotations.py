@@ -5,8 +5,15 @@ All functions are pure: tensors in, tensors out, leading batch dims broadcast.
 
 from __future__ import annotations
 
+import math
+
 import torch
 from torch import Tensor
+
+
+def wrap_angle(angle: Tensor) -> Tensor:
+    """Angles (radians) into [-pi, pi), e.g. the change between two headings. (...) -> (...)."""
+    return torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
 
 
 def quat_mul(a: Tensor, b: Tensor) -> Tensor:

@@ -28,7 +28,7 @@ from padl.rl.networks import PRESETS, GaussianPolicy, NetworkConfig, ValueNet
 from padl.rl.normalizer import RunningNormalizer
 from padl.rl.precision import resolve_bf16
 from padl.env.tasks.rewards import update_task_weight
-from padl.env.tasks.tasks import TaskConfig, make_task
+from padl.env.tasks.tasks import TASKS, TaskConfig, make_task
 from padl.rl.ppo_math import compute_gae, ppo_policy_loss, step_reward, value_loss
 
 
@@ -117,7 +117,8 @@ class SkillTrainer:
         env.task.training_samples = self.samples  # the task's curriculum, if any
         buf: dict[str, list[Tensor]] = {k: [] for k in
                                         ("obs", "actions", "logp", "values", "next_values", "s", "s2", "z", "clips", "done",
-                                         "task_reward", "track_reward", "fell", "unstable", "raw_obs")}
+                                         "task_reward", "track_reward", "fell", "unstable")
+                                        + (("raw_obs",) if self.mirror is not None else ())}
         restarts = 0
         for _ in range(h):
             self.obs_norm.update(self.obs)
@@ -149,7 +150,7 @@ class SkillTrainer:
             self.finished_lengths = (self.finished_lengths + self.episode_len[ended].tolist())[-1000:]
             self.episode_len[ended] = 0
             self.obs = step.obs
-        out = {k: torch.stack(v) for k, v in buf.items() if v}
+        out = {k: torch.stack(v) for k, v in buf.items()}
         flat = lambda t: t.reshape(-1, *t.shape[2:])  # noqa: E731
         s, s2, z = flat(out["s"]), flat(out["s2"]), flat(out["z"])
         self.disc_norm.update(s)
@@ -372,8 +373,6 @@ def carried_goal_inputs(source_task: str | None, source_goal_dim: int, task) -> 
     """Which goal inputs a warm start copies from its source: this run's goal index -> the
     source's. The same goal size: all of them (the same task, or one the caller vouches for);
     otherwise the target's ground position where both tasks' goals hold one."""
-    from padl.env.tasks.tasks import TASKS
-
     if source_goal_dim == task.goal_dim:
         return {d: d for d in range(task.goal_dim)}
     source = TASKS.get(source_task) if source_task else None

@@ -64,6 +64,11 @@ def _heading(state: SimState) -> tuple[Tensor, Tensor]:
     return torch.cos(h), torch.sin(h)
 
 
+def _facing(state: SimState) -> Tensor:
+    """(N, 2) the character's facing direction on the floor (unit)."""
+    return torch.stack(_heading(state), dim=-1)
+
+
 def _to_heading(v: Tensor, cos: Tensor, sin: Tensor) -> Tensor:
     """World vectors (N, 3) or (N, 2) into the heading frame."""
     if v.shape[-1] == 2:
@@ -130,15 +135,14 @@ class FacingTask(SkillTask):
         return _to_heading(self.target, *_heading(state))
 
     def reward(self, state):
-        cos, sin = _heading(state)
-        return compute_facing_reward(torch.stack((cos, sin), dim=-1), self.target, self.config.facing_reward_cap)
+        return compute_facing_reward(_facing(state), self.target, self.config.facing_reward_cap)
 
     def success(self, state):
         return self.heading_error_deg(state) < self.config.facing_success_deg
 
     def heading_error_deg(self, state):
         """(N,) angle in degrees between the character's facing and the target direction."""
-        return compute_facing_error_deg(torch.stack(_heading(state), dim=-1), self.target)
+        return compute_facing_error_deg(_facing(state), self.target)
 
 
 class _BlockTask(SkillTask):
@@ -156,7 +160,7 @@ class _BlockTask(SkillTask):
         dist = self.config.min_distance + torch.rand(m, generator=self.generator) * (
             self.config.max_distance - self.config.min_distance)
         limit = self.angle_limit_deg()
-        a = (torch.rand(m, generator=self.generator) * 2 - 1) * math.radians(min(limit, 180.0))
+        a = (torch.rand(m, generator=self.generator) * 2 - 1) * math.radians(limit)
         if limit < 180.0 and root_heading is not None:  # about the heading (180: any direction, world frame)
             a = a + root_heading.float()
         base = root_xy.double()
@@ -175,8 +179,7 @@ class _BlockTask(SkillTask):
         w = self.config.face_block_weight
         if w == 0:
             return state.root_pos.new_zeros(self.num_envs)
-        return w * compute_facing_toward(torch.stack(_heading(state), dim=-1), state.root_pos[:, :2],
-                                         state.object_pos[:, 0, :2])
+        return w * compute_facing_toward(_facing(state), state.root_pos[:, :2], state.object_pos[:, 0, :2])
 
     def distance(self, state):
         """(N,) horizontal distance from the pelvis to the block (m)."""

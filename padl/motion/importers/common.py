@@ -10,12 +10,8 @@ import torch
 
 from padl.character.kinematics import forward_kinematics, kinematic_tree
 from padl.character.layout import BODY_NAMES, QPOS_SIZE, default_layout, load_character_model
-from padl.character.rotations import quat_normalize, quat_to_xyz_hinges
+from padl.character.rotations import quat_normalize, quat_to_xyz_hinges, wrap_angle
 from padl.errors import PadlError
-
-
-def _wrap(angle: torch.Tensor) -> torch.Tensor:
-    return torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
 
 
 def _violation(angles: torch.Tensor, low: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
@@ -27,15 +23,15 @@ def three_hinges_within_limits(q: torch.Tensor, low: torch.Tensor, high: torch.T
     decompositions, (a, b, c) and (a + pi, pi - b, c + pi); per frame take the one
     that violates the joint limits (3,) least, then clip to the limits."""
     first = quat_to_xyz_hinges(q)
-    second = _wrap(first + torch.tensor([math.pi, 0.0, math.pi], dtype=q.dtype))
-    second[:, 1] = _wrap(math.pi - first[:, 1])
+    second = wrap_angle(first + torch.tensor([math.pi, 0.0, math.pi], dtype=q.dtype))
+    second[:, 1] = wrap_angle(math.pi - first[:, 1])
     pick_second = (_violation(second, low, high) < _violation(first, low, high) - 1e-9)[:, None]
     return torch.clamp(torch.where(pick_second, second, first), low, high)
 
 
 def twist_about_y(q: torch.Tensor, low: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
     """Angle of the twist of rotations q (T,4) about the y axis (swing-twist split), clipped."""
-    return torch.clamp(_wrap(2.0 * torch.atan2(q[:, 2], q[:, 0])), low, high)
+    return torch.clamp(wrap_angle(2.0 * torch.atan2(q[:, 2], q[:, 0])), low, high)
 
 
 def hinges_from_joint_rotations(local: dict[str, torch.Tensor]) -> torch.Tensor:
