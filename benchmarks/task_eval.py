@@ -1,6 +1,6 @@
 """`padl eval task` under fixed conditions, so that runs trained differently compare.
 
-    python benchmarks/task_eval.py RUN_DIR [RUN_DIR ...] [--episodes 32] [--seed 0] [--standing] [--clip walk ...]
+    python benchmarks/task_eval.py RUN_DIR [RUN_DIR ...] [--episodes 32] [--seed 0] [--standing] [--clip walk ...] [--per-clip]
 
 `padl eval task` starts each run's episodes as that run was trained (its own
 share of reference-state starts, all the dataset's clips by weight). Here every
@@ -10,7 +10,9 @@ episodes' skills (z and reference states) only from these clips. Prints one JSON
 line per run: `padl eval task`'s keys, the conditions, and for location and strike
 the mean horizontal distance to the block at the start, the mean closest
 distance reached and the mean approach speed (pelvis ground velocity toward the
-block, per episode then over episodes; session 10).
+block, per episode then over episodes; session 10). `--per-clip` evaluates each clip
+on its own (`--episodes` each; all the dataset's clips, or the `--clip` ones) and
+prints one line per run and clip (session 12).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from pathlib import Path
 import torch
 
 from padl.errors import PadlError
+from padl.motion.dataset import load_dataset
 from padl.rl.evaluate import evaluate_task
 
 
@@ -33,14 +36,19 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--standing", action="store_true", help="every episode from the standing pose")
     parser.add_argument("--clip", action="append", default=None, help="skill clip (repeatable)")
+    parser.add_argument("--per-clip", action="store_true", help="one evaluation per clip")
     args = parser.parse_args()
     torch.set_num_threads(1)
     try:
         for run in args.runs:
-            result = evaluate_task(run, args.episodes, args.seed, rsi_prob=0.0 if args.standing else 1.0,
-                                   clips=args.clip, detail=True)
-            result.update(run=str(run), start="standing" if args.standing else "clip", clips=args.clip or "all")
-            print(json.dumps(result))
+            # the built-in dataset's clips, which `padl eval task` evaluates on
+            groups = ([[c] for c in (args.clip or [clip.id for clip in load_dataset().clips])]
+                      if args.per_clip else [args.clip])
+            for clips in groups:
+                result = evaluate_task(run, args.episodes, args.seed, rsi_prob=0.0 if args.standing else 1.0,
+                                       clips=clips, detail=True)
+                result.update(run=str(run), start="standing" if args.standing else "clip", clips=clips or "all")
+                print(json.dumps(result), flush=True)
     except PadlError as exc:
         sys.exit(f"padl: error: {exc}")
 

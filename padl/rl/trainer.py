@@ -265,7 +265,8 @@ class SkillTrainer:
         start at zero, so the warm-started policy first acts like the source. Between tasks
         whose goals both hold the target's ground position (`target_xy_dims`: location and
         strike), given the source's task name, those two inputs' weights and statistics are
-        carried over (a strike policy from a location policy keeps its steering). A slim export
+        carried over (a strike policy from a location policy keeps its steering); a facing
+        policy from a block task reads its direction as a block `goal.direction_block_m` away. A slim export
         (`padl.rl.export`: policy and normaliser only) leaves the value network and the
         discriminator at their fresh initialisation. A fixed action std stays this run's
         (`network.log_std`, `network.log_std_lower_body`); a learned one is copied."""
@@ -285,7 +286,7 @@ class SkillTrainer:
                 elif key.endswith("0.weight") and value.shape[0] == dst[key].shape[0]:
                     w = torch.zeros_like(dst[key])
                     w[:, :char], w[:, char + goal:] = value[:, :char], value[:, char + src_goal:]
-                    for d, src_d in carried.items():
+                    for d, (src_d, _) in carried.items():  # the same weight: the scale is in the statistics
                         w[:, char + d] = value[:, char + src_d]
                     dst[key] = w
                 else:
@@ -303,8 +304,9 @@ class SkillTrainer:
         for key in ("mean", "var"):
             buf = getattr(self.obs_norm, key)
             buf[:char], buf[char + goal:] = src_norm[key][:char], src_norm[key][char + src_goal:]
-            for d, src_d in carried.items():  # the source's statistics of the goal inputs carried over
-                buf[char + d] = src_norm[key][char + src_d]
+            for d, (src_d, scale) in carried.items():  # the source's statistics of the goal inputs carried over
+                # x_src = scale x: (x - m / scale) / (s / scale) = (x_src - m) / s
+                buf[char + d] = src_norm[key][char + src_d] / (scale if key == "mean" else scale ** 2)
         self.obs_norm.count.copy_(src_norm["count"])
         if "discriminator" in tensors:
             self.disc.load_state_dict(tensors["discriminator"])
@@ -369,16 +371,24 @@ def preset_config(preset: str, **kwargs) -> TrainConfig:
     return TrainConfig(network=NetworkConfig(preset=preset), env=env, ppo=ppo, **kwargs)
 
 
-def carried_goal_inputs(source_task: str | None, source_goal_dim: int, task) -> dict[int, int]:
-    """Which goal inputs a warm start copies from its source: this run's goal index -> the
-    source's. The same goal size: all of them (the same task, or one the caller vouches for);
-    otherwise the target's ground position where both tasks' goals hold one."""
-    if source_goal_dim == task.goal_dim:
-        return {d: d for d in range(task.goal_dim)}
+def carried_goal_inputs(source_task: str | None, source_goal_dim: int, task) -> dict[int, tuple[int, float]]:
+    """Which goal inputs a warm start copies from its source: this run's goal index -> (the
+    source's index, scale), the source's feature reading as scale x this run's. A different
+    task named: the target's ground position where both goals hold one (`target_xy_dims`,
+    scale 1), or a block task's position read as a facing direction d* (`target_dir_dims`): a
+    block `task.config.direction_block_m` away along d*. Otherwise, the same goal size: all of
+    them (the same task, or one the caller vouches for)."""
     source = TASKS.get(source_task) if source_task else None
-    if source is None or source.target_xy_dims is None or task.target_xy_dims is None:
+    if source is not None and source.name != task.name:
+        if source.target_xy_dims is not None and task.target_xy_dims is not None:
+            return {d: (s, 1.0) for d, s in zip(task.target_xy_dims, source.target_xy_dims)}
+        if source.target_xy_dims is not None and task.target_dir_dims is not None:
+            scale = float(task.config.direction_block_m)
+            return {d: (s, scale) for d, s in zip(task.target_dir_dims, source.target_xy_dims)}
         return {}
-    return dict(zip(task.target_xy_dims, source.target_xy_dims))
+    if source_goal_dim == task.goal_dim:
+        return {d: (d, 1.0) for d in range(task.goal_dim)}
+    return {}
 
 
 @dataclass(frozen=True)

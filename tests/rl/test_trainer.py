@@ -487,3 +487,36 @@ def test_a_strike_warm_start_from_location_keeps_the_target_position_inputs(tmp_
             else:
                 assert not w[:, char:char + 2].any()
             assert torch.equal(trainer.obs_norm.mean[char + 15:], tensors["obs_norm"]["mean"][char + 2:])
+
+
+def test_a_facing_warm_start_from_location_reads_the_direction_as_a_distant_block(tmp_path):
+    from padl.env.tasks.tasks import TaskConfig
+    from padl.rl.trainer import make_env
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    lib = MotionLibrary(load_dataset())
+    net = NetworkConfig(discriminator_hidden=(32,))
+    sim, env = make_env(TrainConfig(task="location", num_envs=4, network=net), lib, latents)
+    with sim:
+        source = SkillTrainer(env, TrainConfig(task="location", num_envs=4, network=net))
+        with torch.no_grad():
+            source.policy.mean[0].weight.normal_()
+        source.obs_norm.update(torch.randn(50, env.obs_size) * 3 + 1)
+        tensors = source.state_tensors()
+        obs = source.obs.clone()
+        block_obs = obs.clone()
+    char = env.char_obs_size
+    cfg = TrainConfig(task="facing", num_envs=4, network=net, goal=TaskConfig(direction_block_m=4.0))
+    sim, env = make_env(cfg, lib, latents)
+    with sim:
+        trainer = SkillTrainer(env, cfg)
+        trainer.warm_start(tensors, "location")
+    angles = torch.tensor([0.3, 2.0, -1.2, 3.0])
+    direction = torch.stack((angles.cos(), angles.sin()), dim=-1)
+    obs[:, char:char + 2] = direction
+    block_obs[:, char:char + 2] = 4.0 * direction  # a block 4 m away along d*
+    with torch.no_grad():
+        facing = trainer.policy.distribution(trainer.obs_norm(obs)).mean
+        location = source.policy.distribution(source.obs_norm(block_obs)).mean
+    torch.testing.assert_close(facing, location, rtol=1e-4, atol=1e-4)
+    assert not torch.allclose(facing, source.policy.distribution(source.obs_norm(obs)).mean, atol=1e-3)

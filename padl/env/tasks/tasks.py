@@ -49,6 +49,11 @@ class TaskConfig:
     # location: the radius inside which r_task is a flat 0.8 (the paper's 2 m). Success needs
     # 1 m, so at 2 m the last metre pays nothing (and knocking the block over ends the episode)
     location_near_m: float = 2.0
+    # a facing run warm-started from a block task (location, strike) reads its target direction
+    # d* as a block this far away in that direction: the source's block-position inputs and
+    # their normaliser statistics are carried over scaled by it, so the policy first walks
+    # towards d* as the source walked towards its block (a warm start only; no effect otherwise)
+    direction_block_m: float = 5.0
 
 
 def block_angle_limit_deg(start_deg: float, curriculum_samples: int, samples: int) -> float:
@@ -86,6 +91,8 @@ class SkillTask:
     # the goal entries that hold the target's ground position relative to the pelvis (heading
     # frame x, y), where the goal has one: a warm start between such tasks carries them over
     target_xy_dims: tuple[int, int] | None = None
+    # goal indices of a unit target direction on the floor in the heading frame (facing)
+    target_dir_dims: tuple[int, int] | None = None
     num_blocks = 0
     reward_target: float | None = None
 
@@ -120,6 +127,7 @@ class FacingTask(SkillTask):
     name = "facing"
     goal_dim = 2
     goal_mirror_sign = (1.0, -1.0)
+    target_dir_dims = (0, 1)
 
     def __init__(self, num_envs, config=None, generator=None):
         super().__init__(num_envs, config, generator)
