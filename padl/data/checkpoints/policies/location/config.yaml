@@ -1,7 +1,7 @@
 train:
   task: location
   num_envs: 64
-  samples: 2500000
+  samples: 3500000
   seed: 0
   ppo:
     horizon: 32
@@ -55,7 +55,8 @@ train:
     facing_success_deg: 15.0
     location_success_m: 1.0
     facing_reward_cap: 0.5
-    block_angle_deg: 180.0
-    block_angle_curriculum_samples: 0
+    block_angle_deg: 20.0
+    block_angle_curriculum_samples: 3000000
     face_block_weight: 1.0
-    location_near_m: 1.0
+    location_near_m: 2.0
+    direction_block_m: 5.0
