@@ -40,10 +40,10 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     try:
+        # one clip each: the built-in dataset's clips (those `padl eval task` evaluates on), or --clip's
+        groups = ([[c] for c in (args.clip or [clip.id for clip in load_dataset().clips])]
+                  if args.per_clip else [args.clip])
         for run in args.runs:
-            # the built-in dataset's clips, which `padl eval task` evaluates on
-            groups = ([[c] for c in (args.clip or [clip.id for clip in load_dataset().clips])]
-                      if args.per_clip else [args.clip])
             for clips in groups:
                 result = evaluate_task(run, args.episodes, args.seed, rsi_prob=0.0 if args.standing else 1.0,
                                        clips=clips, detail=True)

@@ -261,8 +261,9 @@ class SkillTrainer:
 
     def warm_start(self, tensors: dict, source_task: str | None = None) -> None:
         """Start from another run's networks (e.g. a task policy from the skill policy):
-        layers are copied; the first layers' goal inputs, which the source may not have,
-        start at zero, so the warm-started policy first acts like the source. Between tasks
+        layers are copied; the first layers' goal inputs that are not carried over (the
+        source may not have them) start at zero, their normaliser statistics at this run's
+        first observations, so the warm-started policy first acts like the source. Between tasks
         whose goals both hold the target's ground position (`target_xy_dims`: location and
         strike), given the source's task name, those two inputs' weights and statistics are
         carried over (a strike policy from a location policy keeps its steering); a facing
@@ -281,26 +282,29 @@ class SkillTrainer:
             for key, value in src.items():
                 if key == "log_std" and not self.cfg.network.learn_std:
                     continue  # a fixed exploration std is this run's choice, not the source's
-                if dst[key].shape == value.shape:
-                    dst[key] = value.clone()
-                elif key.endswith("0.weight") and value.shape[0] == dst[key].shape[0]:
+                if key.endswith(".0.weight") and value.shape[0] == dst[key].shape[0]:
+                    # the input layer, whatever the two goals' sizes: only the carried goal inputs
+                    # keep their weights (equal sizes alone do not make two tasks' goals alike)
                     w = torch.zeros_like(dst[key])
                     w[:, :char], w[:, char + goal:] = value[:, :char], value[:, char + src_goal:]
                     for d, (src_d, _) in carried.items():  # the same weight: the scale is in the statistics
                         w[:, char + d] = value[:, char + src_d]
                     dst[key] = w
+                elif dst[key].shape == value.shape:
+                    dst[key] = value.clone()
                 else:
                     raise ValueError(f"cannot warm-start {name}.{key}: shapes {tuple(value.shape)} vs {tuple(dst[key].shape)}")
             net.load_state_dict(dst)
         src_norm = tensors["obs_norm"]
-        if src_goal != goal and goal > 0:
-            # goal inputs the source lacks: the running count is the source's (millions), so their
+        fresh = [char + d for d in range(goal) if d not in carried]
+        if fresh:
+            # goal inputs not carried over: the running count is the source's (millions), so their
             # statistics would barely move from 0 / 1; start them at this run's first observations,
             # the variance no lower than the fresh 1 (features constant at the start, such as the
             # block's rotation and velocities, keep unit variance)
-            var, mean = torch.var_mean(self.obs[:, char:char + goal].double(), dim=0, unbiased=False)
-            self.obs_norm.mean[char:char + goal] = mean
-            self.obs_norm.var[char:char + goal] = var.clamp_min(1.0)
+            var, mean = torch.var_mean(self.obs[:, fresh].double(), dim=0, unbiased=False)
+            self.obs_norm.mean[fresh] = mean
+            self.obs_norm.var[fresh] = var.clamp_min(1.0)
         for key in ("mean", "var"):
             buf = getattr(self.obs_norm, key)
             buf[:char], buf[char + goal:] = src_norm[key][:char], src_norm[key][char + src_goal:]

@@ -519,3 +519,27 @@ def test_a_facing_warm_start_from_location_reads_the_direction_as_a_distant_bloc
         location = source.policy.distribution(source.obs_norm(block_obs)).mean
     torch.testing.assert_close(facing, location, rtol=1e-4, atol=1e-4)
     assert not torch.allclose(facing, source.policy.distribution(source.obs_norm(obs)).mean, atol=1e-3)
+
+
+def test_a_warm_start_between_unrelated_goals_of_one_size_starts_them_fresh(tmp_path):
+    from padl.rl.trainer import make_env
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    lib = MotionLibrary(load_dataset())
+    net = NetworkConfig(discriminator_hidden=(32,))
+    sim, env = make_env(TrainConfig(task="facing", num_envs=4, network=net), lib, latents)
+    with sim:
+        source = SkillTrainer(env, TrainConfig(task="facing", num_envs=4, network=net))
+        with torch.no_grad():
+            source.policy.mean[0].weight.normal_()
+        tensors = source.state_tensors()
+    char = env.char_obs_size
+    cfg = TrainConfig(task="location", num_envs=4, network=net)  # a 2-D goal too, but a block position
+    sim, env = make_env(cfg, lib, latents)
+    with sim:
+        trainer = SkillTrainer(env, cfg)
+        trainer.warm_start(tensors, "facing")
+        w, src_w = trainer.policy.mean[0].weight, tensors["policy"]["mean.0.weight"]
+        assert not w[:, char:char + 2].any() and torch.equal(w[:, char + 2:], src_w[:, char + 2:])
+        mean = trainer.obs[:, char:char + 2].double().mean(0)  # this run's first blocks, not the directions'
+        torch.testing.assert_close(trainer.obs_norm.mean[char:char + 2], mean.to(trainer.obs_norm.mean.dtype))
