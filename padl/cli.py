@@ -251,6 +251,8 @@ def _cmd_train(args: argparse.Namespace) -> None:
         cfg = preset_config(args.preset, task=args.task, num_envs=args.num_envs, samples=args.samples,
                             seed=args.seed)
         cfg = apply_overrides(cfg, args.set)
+        if cfg.snapshot_samples < 0:
+            raise PadlError("snapshot_samples must be >= 0 (0: no snapshots)")
         if init is not None:  # the copied networks only act like the source under its action mapping
             source = train_config_from_saved(init_config["train"]).env.action_offset
             if source != cfg.env.action_offset:

@@ -83,6 +83,9 @@ class TrainConfig:
     network: NetworkConfig = field(default_factory=NetworkConfig)
     env: SkillEnvConfig = field(default_factory=SkillEnvConfig)
     goal: TaskConfig = field(default_factory=TaskConfig)  # the task's goal sampling, reward and success rules
+    # every this many samples, also keep the checkpoint as RUN_DIR/snapshots/<samples, 9 digits>/
+    # (a whole checkpoint folder: `padl eval task`, `--init` and the benchmarks read it); 0 = off
+    snapshot_samples: int = 0
 
 
 class SkillTrainer:
@@ -375,6 +378,15 @@ def preset_config(preset: str, **kwargs) -> TrainConfig:
     return TrainConfig(network=NetworkConfig(preset=preset), env=env, ppo=ppo, **kwargs)
 
 
+def crossed_snapshot(samples: int, batch: int, every: int) -> bool:
+    """Whether the batch that brought the run to `samples` crossed a multiple of `every` (> 0)."""
+    return every > 0 and samples // every > (samples - batch) // every
+
+
+def snapshot_dir(out: Path, samples: int) -> Path:
+    return Path(out) / "snapshots" / f"{samples:09d}"
+
+
 def carried_goal_inputs(source_task: str | None, source_goal_dim: int, task) -> dict[int, tuple[int, float]]:
     """Which goal inputs a warm start copies from its source: this run's goal index -> (the
     source's index, scale), the source's feature reading as scale x this run's. A different
@@ -471,6 +483,8 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
             if key != "samples" and value is not None:
                 writer.add_scalar(key, value, trainer.samples)
         bar.update(batch["reward"].numel())
+        if crossed_snapshot(trainer.samples, batch["reward"].numel(), cfg.snapshot_samples):
+            trainer.save(snapshot_dir(out, trainer.samples), {"history": history, **extra})
         bar.set_postfix(r_skill=row["skill_reward"], r_task=row["task_reward"], lam=row["task_weight"], ep=row["episode_steps"],
                         sps=int((trainer.samples - first) / (time.perf_counter() - start)))
         if time.perf_counter() - last_save > 300:

@@ -27,6 +27,26 @@ def test_a_few_skill_iterations_write_a_loadable_checkpoint(tmp_path):
     assert list((tmp_path / "run" / "tensorboard").glob("events.out.tfevents.*"))  # TensorBoard logs
 
 
+def test_snapshots_keep_the_checkpoint_each_time_the_run_crosses_a_multiple(tmp_path):
+    from padl.rl.trainer import crossed_snapshot
+
+    assert [s for s in range(32, 161, 32) if crossed_snapshot(s, 32, 48)] == [64, 96, 160]
+    assert not any(crossed_snapshot(s, 32, 0) for s in range(32, 161, 32))
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(num_envs=4, samples=96, snapshot_samples=48, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2),
+                      network=NetworkConfig(discriminator_hidden=(32,)))
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        env = SkillEnv(sim, MotionLibrary(load_dataset()), latents, SkillEnvConfig(), torch.Generator().manual_seed(0))
+        train_skill(env, cfg, tmp_path / "run", progress=False)
+    snaps = sorted(p.name for p in (tmp_path / "run" / "snapshots").iterdir())
+    assert snaps == ["000000064", "000000096"]  # 32 samples per iteration: 48 is crossed at 64, 96 at 96
+    _, early, saved = read_checkpoint(tmp_path / "run" / "snapshots" / "000000064")
+    assert int(early["samples"]) == 64 and len(saved["history"]) == 2
+    final, last = read_checkpoint(tmp_path / "run")[1], read_checkpoint(tmp_path / "run" / "snapshots" / "000000096")[1]
+    assert all(torch.equal(final["policy"][k], last["policy"][k]) for k in final["policy"])
+    assert not all(torch.equal(final["policy"][k], early["policy"][k]) for k in final["policy"])
+
+
 def test_tracking_reward_is_weighted_and_anneals(tmp_path):
     latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
     cfg = TrainConfig(num_envs=4, samples=4 * 8 * 3, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2, track_weight=0.6,
