@@ -43,6 +43,9 @@ def test_approach_terms_by_hand():
     assert slow.item() == pytest.approx(1.0)
     back = compute_approach_rewards(pos, t([-0.6, -0.8]), target)[1]  # v_proj = -1
     assert back.item() == pytest.approx(math.exp(-0.25 * 1.5))
+    # goal.approach_speed_mps: full pay only from that speed toward the target
+    assert compute_approach_rewards(pos, t([0.3, 0.4]), target, speed=1.2)[1].item() == pytest.approx(math.exp(-0.25 * 0.7))
+    assert compute_approach_rewards(pos, t([0.72, 0.96]), target, speed=1.2)[1].item() == pytest.approx(1.0)
 
 
 def test_location_reward_far_and_near():
@@ -55,6 +58,8 @@ def test_location_reward_far_and_near():
     at_1_5 = compute_location_reward(t([0.0, 0.0]), t([0.0, 0.0]), t([1.5, 0.0]), near=1.0)
     assert at_1_5.item() == pytest.approx(0.2 * math.exp(-0.25 * 2.25) + 0.8 * math.exp(-0.25 * 0.5))
     assert compute_location_reward(t([0.0, 0.0]), t([0.0, 0.0]), t([0.9, 0.0]), near=1.0).item() == pytest.approx(0.8)
+    fast = compute_location_reward(t([0.0, 0.0]), t([0.5, 0.0]), t([3.0, 0.0]), speed=1.0)
+    assert fast.item() == pytest.approx(0.2 * math.exp(-0.25 * 9) + 0.8 * math.exp(-0.25 * 0.5))
 
 
 def test_facing_toward_the_target_by_hand():
@@ -85,6 +90,10 @@ def test_face_block_bonus_adds_to_the_block_rewards():
     assert LocationTask(1).reward(st).item() == pytest.approx(0.8)
     near = LocationTask(1, TaskConfig(location_near_m=1.0)).reward(st).item()
     assert near == pytest.approx(0.2 * math.exp(-0.25 * 2.25) + 0.8 * math.exp(-0.25 * 0.5), abs=1e-6)
+    far = state((0.0, 4.0))  # standing still 4 m away: r_vel = exp(-0.25 speed)
+    for cls in (LocationTask, StrikeTask):
+        gap = cls(1).reward(far) - cls(1, TaskConfig(approach_speed_mps=1.0)).reward(far)
+        assert gap.item() == pytest.approx(0.8 * (math.exp(-0.125) - math.exp(-0.25)), abs=1e-6)
 
 
 def test_block_up_and_strike_reward():
@@ -99,6 +108,8 @@ def test_block_up_and_strike_reward():
     assert r[0].item() == pytest.approx(0.2 * r_pos + 0.8 * r_vel)
     assert r[1].item() == pytest.approx(0.2 * r_pos + 0.8 * r_vel + 0.8 * (1 - math.cos(0.6)))
     assert r[2].item() == pytest.approx(1.4)
+    slow = compute_strike_reward(pos, t([0.5, 0.0]), target, upright, speed=1.0)  # v_proj 0.5 of 1.0
+    assert slow.item() == pytest.approx(0.2 * r_pos + 0.8 * math.exp(-0.25 * 0.5))
 
 
 def test_adaptive_task_weight_by_hand():

@@ -12,6 +12,7 @@ import torch
 from torch import Tensor
 
 LOCATION_NEAR = 2.0  # m: inside this radius the location reward is constant
+APPROACH_SPEED = 0.5  # m/s: the velocity term of the location and strike rewards pays fully from it
 STRIKE_TIPPED = 0.3  # u* . up below this: the block counts as knocked over
 
 
@@ -57,19 +58,21 @@ def compute_facing_toward(facing_dir: Tensor, root_pos: Tensor, target_pos: Tens
     return (facing_dir * _direction_to(root_pos, target_pos)[1]).sum(-1)
 
 
-def compute_approach_rewards(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-    """r_pos = exp(-0.25 |x* - x|^2); r_vel = exp(-0.25 (max(0.5 - v_proj, 0) + 0.1 v_perp)).
-    (N,2) each -> r_pos (N,), r_vel (N,), distance (N,)."""
+def compute_approach_rewards(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor,
+                             speed: float = APPROACH_SPEED) -> tuple[Tensor, Tensor, Tensor]:
+    """r_pos = exp(-0.25 |x* - x|^2); r_vel = exp(-0.25 (max(speed - v_proj, 0) + 0.1 v_perp)),
+    speed 0.5 m/s in the paper. (N,2) each -> r_pos (N,), r_vel (N,), distance (N,)."""
     dist, v_proj, v_perp = compute_heading_velocity_terms(root_pos, root_vel, target_pos)
     r_pos = torch.exp(-0.25 * dist**2)
-    r_vel = torch.exp(-0.25 * (torch.clamp(0.5 - v_proj, min=0.0) + 0.1 * v_perp))
+    r_vel = torch.exp(-0.25 * (torch.clamp(speed - v_proj, min=0.0) + 0.1 * v_perp))
     return r_pos, r_vel, dist
 
 
-def compute_location_reward(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor, near: float = LOCATION_NEAR) -> Tensor:
-    """r = 0.2 r_pos + 0.8 r_vel while |x* - x| > near (2 m in the paper), else 0.8.
-    (N,2) each -> (N,)."""
-    r_pos, r_vel, dist = compute_approach_rewards(root_pos, root_vel, target_pos)
+def compute_location_reward(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor, near: float = LOCATION_NEAR,
+                            speed: float = APPROACH_SPEED) -> Tensor:
+    """r = 0.2 r_pos + 0.8 r_vel while |x* - x| > near (2 m in the paper), else 0.8; r_vel
+    pays fully from `speed` toward the target. (N,2) each -> (N,)."""
+    r_pos, r_vel, dist = compute_approach_rewards(root_pos, root_vel, target_pos, speed)
     return torch.where(dist > near, 0.2 * r_pos + 0.8 * r_vel, torch.full_like(dist, 0.8))
 
 
@@ -79,10 +82,11 @@ def compute_block_up(block_quat: Tensor) -> Tensor:
     return 1.0 - 2.0 * (x * x + y * y)  # the (z, z) entry of the block's rotation matrix
 
 
-def compute_strike_reward(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor, block_quat: Tensor) -> Tensor:
+def compute_strike_reward(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor, block_quat: Tensor,
+                          speed: float = APPROACH_SPEED) -> Tensor:
     """r = 0.2 r_pos + 0.8 r_vel + 0.8 r_knock while u* . up >= 0.3, else 1.4;
     r_knock = 1 - u* . up. root_pos, root_vel, target_pos (N,2), block_quat (N,4) -> (N,)."""
-    r_pos, r_vel, _ = compute_approach_rewards(root_pos, root_vel, target_pos)
+    r_pos, r_vel, _ = compute_approach_rewards(root_pos, root_vel, target_pos, speed)
     up = compute_block_up(block_quat)
     standing = 0.2 * r_pos + 0.8 * r_vel + 0.8 * (1.0 - up)
     return torch.where(up >= STRIKE_TIPPED, standing, torch.full_like(up, 1.4))

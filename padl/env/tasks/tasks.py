@@ -54,6 +54,9 @@ class TaskConfig:
     # their normaliser statistics are carried over scaled by it, so the policy first walks
     # towards d* as the source walked towards its block (a warm start only; no effect otherwise)
     direction_block_m: float = 5.0
+    # block tasks: the speed toward the block from which r_vel pays in full (the paper's 0.5
+    # m/s; the walk clip goes at ~1.2): at 0.5 a policy dawdling at 0.3 m/s loses 5 % of r_vel
+    approach_speed_mps: float = 0.5
 
 
 def block_angle_limit_deg(start_deg: float, curriculum_samples: int, samples: int) -> float:
@@ -208,7 +211,7 @@ class LocationTask(_BlockTask):
 
     def reward(self, state):
         return (compute_location_reward(state.root_pos[:, :2], state.root_lin_vel[:, :2], state.object_pos[:, 0, :2],
-                                        self.config.location_near_m)
+                                        self.config.location_near_m, self.config.approach_speed_mps)
                 + self.face_block_bonus(state))
 
     def terminate(self, state):
@@ -239,7 +242,7 @@ class StrikeTask(_BlockTask):
 
     def reward(self, state):
         return (compute_strike_reward(state.root_pos[:, :2], state.root_lin_vel[:, :2], state.object_pos[:, 0, :2],
-                                      state.object_quat[:, 0])
+                                      state.object_quat[:, 0], self.config.approach_speed_mps)
                 + self.face_block_bonus(state))
 
     def success(self, state):
