@@ -1,13 +1,13 @@
 train:
   task: strike
   num_envs: 64
-  samples: 4000000
+  samples: 2500000
   seed: 0
   ppo:
     horizon: 32
     epochs: 4
     minibatches: 4
-    lr: 5.0e-05
+    lr: 2.0e-05
     disc_lr: 0.0001
     clip: 0.2
     gamma: 0.99
@@ -58,3 +58,6 @@ train:
     block_angle_deg: 180.0
     block_angle_curriculum_samples: 0
     face_block_weight: 1.0
+    location_near_m: 2.0
+    direction_block_m: 5.0
+  snapshot_samples: 250000

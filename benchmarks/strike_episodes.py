@@ -1,0 +1,91 @@
+"""Where a strike policy's episodes go: per episode, how close it came to its block and when,
+whether and when the block tipped, whether the character fell.
+
+    python benchmarks/strike_episodes.py RUN_DIR [--clip walk ...] [--episodes 32] [--seed 5] [--summary]
+
+Standing starts (as in `padl play`), blocks 2-8 m in any direction, the policy's mean
+action, one 10 s episode per environment (an environment is not restarted after its
+episode ends). Prints one JSON line per episode (start and closest distance in m, the
+time of the closest approach and of the tip in s, the lowest u* . up, fell) and a
+summary line: the share tipped, the share that came within 0.8 m, the share that came
+within 0.8 m of a block still standing at the end, the mean time of the closest
+approach (session 13: the shipped strike policy reached its blocks late, mostly after
+8 s, blocks 2 m away included). `--summary` prints the summary only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+from padl.errors import PadlError
+from padl.rl.evaluate import open_trained_run
+
+NEAR_M = 0.8
+
+
+@torch.no_grad()
+def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None) -> tuple[list[dict], dict]:
+    sim, env, trainer = open_trained_run(run, episodes, seed=seed, rsi_prob=0.0)
+    with sim:
+        if trainer.cfg.task != "strike":
+            raise PadlError(f"{run}: a {trainer.cfg.task} policy, not a strike one")
+        if clips:
+            env.library.sample_only(clips)
+        obs = trainer.obs = env.reset()
+        dt, n = sim.control_dt, episodes
+        running = torch.ones(n, dtype=torch.bool)
+        start = closest = env.task.distance(sim.get_state())
+        t_closest, t_tip = torch.zeros(n), torch.full((n,), float("nan"))
+        lowest_up, fell = torch.ones(n), torch.zeros(n, dtype=torch.bool)
+        for k in range(env.max_steps):
+            step = env.step(trainer.policy.distribution(trainer.obs_norm(obs)).mean)
+            t = (k + 1) * dt
+            dist = env.task.distance(step.state)
+            nearer = running & (dist < closest)
+            closest, t_closest = torch.where(nearer, dist, closest), torch.where(nearer, t, t_closest)
+            lowest_up = torch.where(running, torch.minimum(lowest_up, env.task._up(step.state)), lowest_up)
+            t_tip = torch.where(running & step.success & t_tip.isnan(), t, t_tip)
+            fell |= running & (step.fell | step.unstable)
+            running &= ~(step.terminated | step.truncated)
+            obs = step.obs
+            if not running.any():
+                break
+    tipped = ~t_tip.isnan()
+    rows = [{"start_m": round(float(start[i]), 2), "closest_m": round(float(closest[i]), 2),
+             "closest_at_s": round(float(t_closest[i]), 2), "tipped": bool(tipped[i]),
+             "tipped_at_s": None if not tipped[i] else round(float(t_tip[i]), 2),
+             "lowest_up": round(float(lowest_up[i]), 3), "fell": bool(fell[i])} for i in range(n)]
+    near = closest < NEAR_M
+    summary = {"run": str(run), "clips": clips or "all", "episodes": n, "seed": seed,
+               "tipped": round(float(tipped.float().mean()), 4), "near": round(float(near.float().mean()), 4),
+               "near_not_tipped": round(float((near & ~tipped).float().mean()), 4),
+               "fell": round(float(fell.float().mean()), 4),
+               "mean_closest_at_s": round(float(t_closest.mean()), 2)}
+    return rows, summary
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("run", type=Path)
+    parser.add_argument("--clip", action="append", default=None, help="skill clip (repeatable)")
+    parser.add_argument("--episodes", type=int, default=32)
+    parser.add_argument("--seed", type=int, default=5)
+    parser.add_argument("--summary", action="store_true", help="print the summary line only")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    try:
+        rows, summary = strike_episodes(args.run, args.episodes, args.seed, args.clip)
+    except PadlError as exc:
+        sys.exit(f"padl: error: {exc}")
+    for row in [] if args.summary else rows:
+        print(json.dumps(row))
+    print(json.dumps(summary), flush=True)
+
+
+if __name__ == "__main__":
+    main()
