@@ -60,4 +60,3 @@ train:
     face_block_weight: 0.0
     location_near_m: 2.0
     direction_block_m: 5.0
-  snapshot_samples: 500000
