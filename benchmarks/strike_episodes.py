@@ -22,6 +22,7 @@ from pathlib import Path
 
 import torch
 
+from padl.env.tasks.rewards import compute_block_up
 from padl.errors import PadlError
 from padl.rl.evaluate import open_trained_run
 
@@ -48,7 +49,7 @@ def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None
             dist = env.task.distance(step.state)
             nearer = running & (dist < closest)
             closest, t_closest = torch.where(nearer, dist, closest), torch.where(nearer, t, t_closest)
-            lowest_up = torch.where(running, torch.minimum(lowest_up, env.task._up(step.state)), lowest_up)
+            lowest_up = torch.where(running, torch.minimum(lowest_up, compute_block_up(step.state.object_quat[:, 0])), lowest_up)
             t_tip = torch.where(running & step.success & t_tip.isnan(), t, t_tip)
             fell |= running & (step.fell | step.unstable)
             running &= ~(step.terminated | step.truncated)

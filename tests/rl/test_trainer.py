@@ -478,16 +478,16 @@ def test_evaluation_places_blocks_in_any_direction_whatever_the_curriculum(tmp_p
         assert (goal[:, 0] < 0).any()  # some blocks behind the character
 
 
-def _random_location_source(net):
-    """A location trainer with random first-layer weights and normaliser statistics, to warm-start
+def _random_source(net, task="location"):
+    """A `task` trainer with random first-layer weights and normaliser statistics, to warm-start
     from -> (library, latents, trainer, its state tensors, its first observation)."""
     from padl.rl.trainer import make_env
 
     latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
     lib = MotionLibrary(load_dataset())
-    sim, env = make_env(TrainConfig(task="location", num_envs=4, network=net), lib, latents)
+    sim, env = make_env(TrainConfig(task=task, num_envs=4, network=net), lib, latents)
     with sim:
-        source = SkillTrainer(env, TrainConfig(task="location", num_envs=4, network=net))
+        source = SkillTrainer(env, TrainConfig(task=task, num_envs=4, network=net))
         with torch.no_grad():
             source.policy.mean[0].weight.normal_()
         source.obs_norm.update(torch.randn(50, env.obs_size) * 3 + 1)
@@ -498,7 +498,7 @@ def test_a_strike_warm_start_from_location_keeps_the_target_position_inputs(tmp_
     from padl.rl.trainer import make_env
 
     net = NetworkConfig(discriminator_hidden=(32,))
-    lib, latents, source, tensors, _ = _random_location_source(net)
+    lib, latents, source, tensors, _ = _random_source(net)
     char = source.env.char_obs_size
     for source_task, carried in (("location", True), (None, False)):
         cfg = TrainConfig(task="strike", num_envs=4, network=net)
@@ -522,7 +522,7 @@ def test_a_facing_warm_start_from_location_reads_the_direction_as_a_distant_bloc
     from padl.rl.trainer import make_env
 
     net = NetworkConfig(discriminator_hidden=(32,))
-    lib, latents, source, tensors, obs = _random_location_source(net)
+    lib, latents, source, tensors, obs = _random_source(net)
     block_obs = obs.clone()
     char = source.env.char_obs_size
     cfg = TrainConfig(task="facing", num_envs=4, network=net, goal=TaskConfig(direction_block_m=4.0))
@@ -544,16 +544,9 @@ def test_a_facing_warm_start_from_location_reads_the_direction_as_a_distant_bloc
 def test_a_warm_start_between_unrelated_goals_of_one_size_starts_them_fresh(tmp_path):
     from padl.rl.trainer import make_env
 
-    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
-    lib = MotionLibrary(load_dataset())
     net = NetworkConfig(discriminator_hidden=(32,))
-    sim, env = make_env(TrainConfig(task="facing", num_envs=4, network=net), lib, latents)
-    with sim:
-        source = SkillTrainer(env, TrainConfig(task="facing", num_envs=4, network=net))
-        with torch.no_grad():
-            source.policy.mean[0].weight.normal_()
-        tensors = source.state_tensors()
-    char = env.char_obs_size
+    lib, latents, source, tensors, _ = _random_source(net, "facing")
+    char = source.env.char_obs_size
     cfg = TrainConfig(task="location", num_envs=4, network=net)  # a 2-D goal too, but a block position
     sim, env = make_env(cfg, lib, latents)
     with sim:
