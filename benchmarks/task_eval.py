@@ -1,6 +1,6 @@
 """`padl eval task` under fixed conditions, so that runs trained differently compare.
 
-    python benchmarks/task_eval.py RUN_DIR [RUN_DIR ...] [--episodes 32] [--seed 0] [--standing] [--clip walk ...] [--per-clip]
+    python benchmarks/task_eval.py RUN_DIR [RUN_DIR ...] [--episodes 32] [--seed 0] [--standing] [--clip walk ...] [--per-clip] [--goal KEY=VALUE ...]
 
 `padl eval task` starts each run's episodes as that run was trained (its own
 share of reference-state starts, all the dataset's clips by weight). Here every
@@ -12,7 +12,9 @@ the mean horizontal distance to the block at the start, the mean closest
 distance reached and the mean approach speed (pelvis ground velocity toward the
 block, per episode then over episodes; session 10). `--per-clip` evaluates each clip
 on its own (`--episodes` each; all the dataset's clips, or the `--clip` ones) and
-prints one line per run and clip (session 12).
+prints one line per run and clip (session 12). `--goal` (repeatable) overrides the runs' goal
+config, e.g. `--goal facing_point_prob=1` aims facing at points 2-8 m away, re-aimed every step,
+as `padl play` aims it at an object (session 14).
 """
 
 from __future__ import annotations
@@ -37,6 +39,8 @@ def main() -> None:
     parser.add_argument("--standing", action="store_true", help="every episode from the standing pose")
     parser.add_argument("--clip", action="append", default=None, help="skill clip (repeatable)")
     parser.add_argument("--per-clip", action="store_true", help="one evaluation per clip")
+    parser.add_argument("--goal", action="append", default=None, metavar="KEY=VALUE",
+                        help="override of the runs' goal config (repeatable)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     try:
@@ -46,8 +50,9 @@ def main() -> None:
         for run in args.runs:
             for clips in groups:
                 result = evaluate_task(run, args.episodes, args.seed, rsi_prob=0.0 if args.standing else 1.0,
-                                       clips=clips, detail=True)
-                result.update(run=str(run), start="standing" if args.standing else "clip", clips=clips or "all")
+                                       clips=clips, detail=True, goal=args.goal)
+                result.update(run=str(run), start="standing" if args.standing else "clip", clips=clips or "all",
+                              **({"goal": args.goal} if args.goal else {}))
                 print(json.dumps(result), flush=True)
     except PadlError as exc:
         sys.exit(f"padl: error: {exc}")

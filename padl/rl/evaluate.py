@@ -6,6 +6,7 @@ from pathlib import Path
 
 import torch
 
+from padl.config import apply_overrides
 from padl.embedding.checkpoint import read_checkpoint
 from padl.embedding.space import default_checkpoint_dir
 from padl.env.tasks.rewards import compute_heading_velocity_terms
@@ -17,12 +18,13 @@ from padl.rl.trainer import SkillTrainer, make_env, train_config_from_saved
 
 
 def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: float | None = None,
-                     embedding: Path | None = None, dataset: Path | None = None):
+                     embedding: Path | None = None, dataset: Path | None = None, goal: list[str] | None = None):
     """A training run's environment and trainer with its policy, discriminator, normalisers and
     task weight loaded (value and optimisers fresh), for evaluation and measurements.
     `rsi_prob` overrides the run's share of reference-state starts; blocks are placed in any
-    direction whatever the run's training curriculum (goal.block_angle_deg). -> (sim, env, trainer);
-    close `sim` when done."""
+    direction whatever the run's training curriculum (goal.block_angle_deg); `goal` = `key=value`
+    overrides of the run's goal config after that (e.g. facing_point_prob=1). -> (sim, env,
+    trainer); close `sim` when done."""
     config, tensors, _ = read_checkpoint(checkpoint)
     if "train" not in config:
         raise PadlError(f"{checkpoint}: not a policy checkpoint")
@@ -34,6 +36,8 @@ def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: f
         cfg.env.rsi_prob = rsi_prob
     # a training curriculum's narrower block directions are not the task: measure on all of them
     cfg.goal.block_angle_deg, cfg.goal.block_angle_curriculum_samples = 180.0, 0
+    if goal:
+        cfg.goal = apply_overrides(cfg.goal, goal)
     latents = read_checkpoint(embedding or default_checkpoint_dir())[1]["clip_latents"]
     torch.manual_seed(seed)
     sim, env = make_env(cfg, MotionLibrary(load_dataset(dataset)), latents, num_envs=num_envs, seed=seed)
@@ -75,7 +79,7 @@ def follow_clips(env, trainer: SkillTrainer, steps: int, zero_action: bool):
 @torch.no_grad()
 def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding: Path | None = None,
                   dataset: Path | None = None, rsi_prob: float | None = None, clips: list[str] | None = None,
-                  detail: bool = False) -> dict:
+                  detail: bool = False, goal: list[str] | None = None) -> dict:
     """Run the policy's mean action for `episodes` episodes on up to 32 parallel environments.
     Success: skill = no fall; facing = heading error < 15 degrees at the episode's end;
     location = pelvis within 1 m of the target at any time; strike = the block tipped.
@@ -84,10 +88,11 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
     block tasks, the mean horizontal distance to the block at the start and the mean closest,
     and the mean approach speed: the pelvis's ground velocity along the direction to the block,
     averaged over each episode's steps, then over episodes (a character that walks in circles
-    moves at its speed but approaches at ~0)."""
+    moves at its speed but approaches at ~0). `goal`: overrides of the goal config
+    (open_trained_run)."""
     n = min(episodes, 32)
     sim, env, trainer = open_trained_run(checkpoint, n, seed, rsi_prob=rsi_prob, embedding=embedding,
-                                         dataset=dataset)
+                                         dataset=dataset, goal=goal)
     cfg = trainer.cfg
     block_task = env.task.num_blocks > 0
     with sim:

@@ -258,7 +258,7 @@ class SkillTrainer:
             "env_clips": self.env.clips.clone(), "env_steps": self.env.steps.clone(),
             "env_char_obs": self.env._char_obs.clone(), "obs": self.obs.clone(),
             "env_ref_start": self.env.ref_start.clone(), "env_tracked": self.env.tracked.clone(),
-            **({"task_target": self.env.task.target.clone()} if hasattr(self.env.task, "target") else {}),
+            **{f"task_{k}": v.clone() for k, v in self.env.task.episode_state().items()},
             "episode_len": self.episode_len.clone(), "finished_lengths": torch.tensor(self.finished_lengths[-1000:]),
         }
 
@@ -335,8 +335,8 @@ class SkillTrainer:
         self.env.clips.copy_(tensors["env_clips"])
         self.env.steps.copy_(tensors["env_steps"])
         self.env._char_obs = tensors["env_char_obs"].clone()
-        if "task_target" in tensors:  # the facing task's per-episode direction
-            self.env.task.target.copy_(tensors["task_target"])
+        # the task's per-episode goals (facing: direction, point); older runs lack the newer ones
+        self.env.task.load_episode_state({k[len("task_"):]: v for k, v in tensors.items() if k.startswith("task_")})
         if "env_ref_start" in tensors:  # runs saved before the tracking reward existed lack these
             self.env.ref_start.copy_(tensors["env_ref_start"])
             self.env.tracked.copy_(tensors["env_tracked"])

@@ -127,3 +127,13 @@ def test_facing_error_is_the_angle_between_the_directions():
     facing = torch.tensor([[1.0, 0.0], [1.0, 0.0], [s, s], [0.0, 1.0]])
     target = torch.tensor([[1.0, 0.0], [-1.0, 0.0], [1.0, 0.0], [s, -s]])
     assert torch.allclose(compute_facing_error_deg(facing, target), torch.tensor([0.0, 180.0, 45.0, 135.0]), atol=1e-3)
+
+
+def test_point_direction_by_hand():
+    from padl.env.tasks.rewards import compute_point_direction
+
+    root = t([0.0, 0.0], [1.0, 1.0], [2.0, 2.0])
+    point = t([3.0, 4.0], [1.0, -2.0], [2.05, 2.0])  # 3-4-5; straight down; 5 cm away
+    previous = t([1.0, 0.0], [1.0, 0.0], [0.0, 1.0])
+    out = compute_point_direction(root, point, previous, min_dist=0.1)
+    assert out.tolist() == [pytest.approx([0.6, 0.8]), pytest.approx([0.0, -1.0]), [0.0, 1.0]]

@@ -141,3 +141,49 @@ def test_the_trainer_drives_the_block_curriculum():
         trainer.rollout()  # 128 samples
         trainer.rollout()  # its start saw 128 of the 256
         assert env.task.angle_limit_deg() == pytest.approx(90.0)
+
+
+def _standing_state(xy, yaw):
+    """A SimState of N pelvises at xy (N,2) with headings yaw (N,) radians."""
+    from padl.sim.base import SimState
+
+    n = len(yaw)
+    quat = torch.stack((torch.cos(yaw / 2), torch.zeros(n), torch.zeros(n), torch.sin(yaw / 2)), dim=-1)
+    pos = torch.cat((xy, torch.ones(n, 1)), dim=-1)
+    z = torch.zeros(n, 3)
+    return SimState(pos, quat, z, z, torch.zeros(n, 31), torch.zeros(n, 31), torch.zeros(n, 17, 3),
+                    torch.zeros(n, 17, 4), torch.zeros(n, 17, dtype=torch.bool), *(torch.zeros(n, 0, k) for k in (3, 4, 3, 3)))
+
+
+def test_facing_point_targets_are_re_aimed_as_the_character_moves():
+    from padl.env.tasks.tasks import TaskConfig
+
+    task = FacingTask(64, TaskConfig(facing_point_prob=0.5), torch.Generator().manual_seed(1))
+    start = torch.tensor([[1.0, -2.0]]).repeat(64, 1)
+    task.reset(torch.arange(64), start.double(), torch.zeros(64))
+    assert 16 < int(task.is_point.sum()) < 48  # about half the episodes have a point
+    dist = (task.point - start).norm(dim=-1)
+    assert ((dist >= 2.0 - 1e-5) & (dist <= 8.0 + 1e-5)).all()
+    fixed = task.target.clone()
+    # at the start d* points at the point: d* = (point - start) / |point - start| for every episode
+    assert torch.allclose(fixed, (task.point - start) / dist[:, None], atol=1e-5)
+    # the character walks to 1 m short of each point, facing +x: point episodes' d* turns, the rest stay
+    moved = task.point - fixed * 1.0 + torch.tensor([0.0, 0.5])  # beside the line, half a metre off
+    st = _standing_state(moved, torch.zeros(64))
+    g = task.goal_features(st)
+    want = torch.nn.functional.normalize(task.point - moved, dim=-1)
+    assert torch.allclose(task.target[task.is_point], want[task.is_point], atol=1e-5)
+    assert torch.equal(task.target[~task.is_point], fixed[~task.is_point])
+    assert torch.allclose(g, task.target, atol=1e-5)  # heading 0: the heading frame is the world
+    assert torch.allclose(task.reward(st), task.target[:, 0].clamp(max=0.5), atol=1e-6)  # facing +x: d . d* = x
+
+
+def test_facing_without_points_draws_what_it_always_drew():
+    from padl.env.tasks.tasks import TaskConfig
+
+    a, b = (FacingTask(8, TaskConfig(facing_point_prob=p), torch.Generator().manual_seed(4)) for p in (0.0, 1.0))
+    for task in (a, b):
+        task.reset(torch.arange(8), torch.zeros(8, 2, dtype=torch.float64), torch.zeros(8))
+    assert torch.equal(a.target, b.target) and not a.is_point.any() and b.is_point.all()
+    with pytest.raises(PadlError, match="facing_point_prob"):
+        TaskConfig(facing_point_prob=1.5)

@@ -109,15 +109,23 @@ def test_discriminator_reward_rises_on_the_reference_motion():
     assert r_real > r_policy
 
 
-def _trained(tmp_path, name, samples, resume=False):
+def _trained(tmp_path, name, samples, resume=False, task=None):
+    """A small run (the skill task on its own simulator; `task`: a TaskConfig for facing)."""
+    from padl.rl.trainer import make_env
+
     latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
     # the tracking reward is on, so its episode state must survive the resume too
     cfg = TrainConfig(num_envs=4, samples=samples, ppo=PPOConfig(horizon=8, epochs=2, minibatches=2, track_weight=0.5,
                                                                 track_anneal_samples=1000),
                       network=NetworkConfig(discriminator_hidden=(32,)))
     torch.manual_seed(123)
-    with make_simulator(SimConfig(num_envs=4)) as sim:
+    if task is not None:
+        cfg.task, cfg.goal, cfg.seed = "facing", task, 7
+        sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
+    else:
+        sim = make_simulator(SimConfig(num_envs=4))
         env = SkillEnv(sim, MotionLibrary(load_dataset()), latents, SkillEnvConfig(), torch.Generator().manual_seed(7))
+    with sim:
         train_skill(env, cfg, tmp_path / name, progress=False, resume=resume)
     return read_checkpoint(tmp_path / name)[1]
 
@@ -130,6 +138,20 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path):
     for net in ("policy", "value", "discriminator"):
         for k in straight[net]:
             assert torch.equal(straight[net][k], resumed[net][k]), (net, k)
+
+
+def test_resume_restores_the_facing_tasks_target_points(tmp_path):
+    from padl.env.tasks.tasks import TaskConfig
+
+    goal = TaskConfig(facing_point_prob=1.0)
+    straight = _trained(tmp_path, "straight", 96, task=goal)
+    half = _trained(tmp_path, "halves", 64, task=goal)
+    assert half["task_is_point"].all() and half["task_point"].abs().sum() > 0  # saved with the run
+    resumed = _trained(tmp_path, "halves", 96, resume=True, task=goal)
+    for net in ("policy", "value"):
+        for k in straight[net]:
+            assert torch.equal(straight[net][k], resumed[net][k]), (net, k)
+    assert torch.equal(straight["task_point"], resumed["task_point"])
 
 
 def test_eval_task_json(tmp_path, capsys):

@@ -58,6 +58,13 @@ def compute_facing_toward(facing_dir: Tensor, root_pos: Tensor, target_pos: Tens
     return (facing_dir * _direction_to(root_pos, target_pos)[1]).sum(-1)
 
 
+def compute_point_direction(root_pos: Tensor, point: Tensor, previous: Tensor, min_dist: float = 0.1) -> Tensor:
+    """The unit direction from root_pos to point (N,2) each; `previous` (N,2) where the two lie
+    closer than min_dist (m), whose direction is undefined -> (N,2)."""
+    dist, direction = _direction_to(root_pos, point)
+    return torch.where((dist > min_dist)[:, None], direction, previous)
+
+
 def compute_approach_rewards(root_pos: Tensor, root_vel: Tensor, target_pos: Tensor,
                              speed: float = APPROACH_SPEED) -> tuple[Tensor, Tensor, Tensor]:
     """r_pos = exp(-0.25 |x* - x|^2); r_vel = exp(-0.25 (max(speed - v_proj, 0) + 0.1 v_perp)),

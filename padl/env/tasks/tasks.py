@@ -22,8 +22,10 @@ from padl.env.tasks.rewards import (
     compute_facing_reward,
     compute_facing_toward,
     compute_location_reward,
+    compute_point_direction,
     compute_strike_reward,
 )
+from padl.errors import PadlError
 from padl.sim.base import SimState
 
 
@@ -57,6 +59,15 @@ class TaskConfig:
     # block tasks: the speed toward the block from which r_vel pays in full (the paper's 0.5
     # m/s; the walk clip goes at ~1.2): at 0.5 a policy dawdling at 0.3 m/s loses 5 % of r_vel
     approach_speed_mps: float = 0.5
+    # facing: the share of episodes whose target is a point on the floor (min_distance to
+    # max_distance away, any direction) instead of a fixed direction; d* is then the direction
+    # from the pelvis to the point, recomputed every step, as `padl play` aims facing at an
+    # object (walking up to it turns that direction). 0 = the paper's fixed directions
+    facing_point_prob: float = 0.0
+
+    def __post_init__(self):
+        if not 0.0 <= self.facing_point_prob <= 1.0:
+            raise PadlError(f"goal.facing_point_prob must lie in [0, 1], got {self.facing_point_prob}")
 
 
 def block_angle_limit_deg(start_deg: float, curriculum_samples: int, samples: int) -> float:
@@ -113,6 +124,16 @@ class SkillTask:
     def goal_features(self, state: SimState) -> Tensor:
         return state.root_pos.new_zeros((self.num_envs, 0))
 
+    def episode_state(self) -> dict[str, Tensor]:
+        """The per-episode goal tensors an exact resume restores (name -> tensor; none here)."""
+        return {}
+
+    def load_episode_state(self, tensors: dict[str, Tensor]) -> None:
+        """Restore `episode_state`'s tensors (those present: older runs may lack some)."""
+        for name, value in self.episode_state().items():
+            if name in tensors:
+                value.copy_(tensors[name])
+
     def reward(self, state: SimState) -> Tensor:
         return state.root_pos.new_zeros(self.num_envs)
 
@@ -125,7 +146,8 @@ class SkillTask:
 
 
 class FacingTask(SkillTask):
-    """Face a target direction d* (sampled uniformly each episode). Goal: d* in the heading frame."""
+    """Face a target direction d* (sampled uniformly each episode; with goal.facing_point_prob,
+    the direction to a point on the floor). Goal: d* in the heading frame."""
 
     name = "facing"
     goal_dim = 2
@@ -136,24 +158,43 @@ class FacingTask(SkillTask):
         super().__init__(num_envs, config, generator)
         self.target = torch.zeros(num_envs, 2)
         self.target[:, 0] = 1.0
+        self.point = torch.zeros(num_envs, 2)  # the target point of the episodes that have one
+        self.is_point = torch.zeros(num_envs, dtype=torch.bool)
 
     def reset(self, ids, root_xy, root_heading=None):
         a = (torch.rand(len(ids), generator=self.generator) * 2 - 1) * math.pi
         self.target[ids] = torch.stack((torch.cos(a), torch.sin(a)), dim=-1)
+        p = self.config.facing_point_prob
+        if p > 0:  # no extra draws at 0: the paper's episodes stay as they were
+            is_point = torch.rand(len(ids), generator=self.generator) < p
+            dist = self.config.min_distance + torch.rand(len(ids), generator=self.generator) * (
+                self.config.max_distance - self.config.min_distance)
+            self.point[ids] = root_xy.float() + dist[:, None] * self.target[ids]
+            self.is_point[ids] = is_point
         return None
 
+    def episode_state(self):
+        return {"target": self.target, "point": self.point, "is_point": self.is_point}
+
+    def _aim(self, state) -> Tensor:
+        """The target directions now (N,2): point episodes' re-aimed at their points."""
+        if self.is_point.any():
+            towards = compute_point_direction(state.root_pos[:, :2].float(), self.point, self.target)
+            self.target = torch.where(self.is_point[:, None], towards, self.target)
+        return self.target
+
     def goal_features(self, state):
-        return _to_heading(self.target, *_heading(state))
+        return _to_heading(self._aim(state), *_heading(state))
 
     def reward(self, state):
-        return compute_facing_reward(_facing(state), self.target, self.config.facing_reward_cap)
+        return compute_facing_reward(_facing(state), self._aim(state), self.config.facing_reward_cap)
 
     def success(self, state):
         return self.heading_error_deg(state) < self.config.facing_success_deg
 
     def heading_error_deg(self, state):
         """(N,) angle in degrees between the character's facing and the target direction."""
-        return compute_facing_error_deg(_facing(state), self.target)
+        return compute_facing_error_deg(_facing(state), self._aim(state))
 
 
 class _BlockTask(SkillTask):
@@ -253,8 +294,6 @@ TASKS = {t.name: t for t in (SkillTask, FacingTask, LocationTask, StrikeTask)}
 
 
 def make_task(name: str, num_envs: int, config: TaskConfig | None = None, generator=None) -> SkillTask:
-    from padl.errors import PadlError
-
     if name not in TASKS:
         raise PadlError(f"unknown task {name!r} (known: {', '.join(TASKS)})")
     return TASKS[name](num_envs, config, generator)
