@@ -1,7 +1,7 @@
 train:
   task: strike
   num_envs: 64
-  samples: 2500000
+  samples: 2000000
   seed: 0
   ppo:
     horizon: 32
@@ -20,8 +20,8 @@ train:
     task_weight_init: 3.0
     task_weight_gain: 0.5
     task_reward_target: null
-    track_weight: 0.5
-    track_anneal_samples: 16000000
+    track_weight: 0.375
+    track_anneal_samples: 12000000
     bc_epochs: 0
     bc_lr: 0.001
     alive_bonus: 0.05
@@ -38,7 +38,7 @@ train:
     hidden_layers: null
   env:
     episode_s: 10.0
-    rsi_prob: 0.9
+    rsi_prob: 0.5
     fall_height: 0.3
     fall_on_contact: true
     fall_contact_height: 0.15
@@ -60,4 +60,6 @@ train:
     face_block_weight: 1.0
     location_near_m: 2.0
     direction_block_m: 5.0
+    approach_speed_mps: 0.5
+    facing_point_prob: 0.0
   snapshot_samples: 250000
