@@ -384,6 +384,20 @@ def test_open_trained_run_loads_the_runs_networks_and_overrides_the_starts(tmp_p
         assert bool(env.tracked.all())  # every episode started from its clip
 
 
+def test_open_trained_run_overrides_the_goal_config_and_refuses_unknown_keys(tmp_path):
+    from padl.errors import PadlError
+    from padl.rl.evaluate import open_trained_run
+
+    _trained(tmp_path, "run", 32)
+    sim, env, _ = open_trained_run(tmp_path / "run", num_envs=2, goal=["min_distance=3", "facing_point_prob=1"])
+    with sim:
+        assert env.task.config.min_distance == 3.0 and env.task.config.facing_point_prob == 1.0
+    with pytest.raises(PadlError, match="unknown key"):
+        open_trained_run(tmp_path / "run", num_envs=2, goal=["no_such_key=1"])
+    with pytest.raises(PadlError, match="facing_point_prob"):
+        open_trained_run(tmp_path / "run", num_envs=2, goal=["facing_point_prob=2"])
+
+
 def test_eval_under_fixed_starts_and_skills_reports_block_distances(tmp_path, monkeypatch):
     from padl.rl.evaluate import evaluate_task
     from padl.rl.trainer import make_env
