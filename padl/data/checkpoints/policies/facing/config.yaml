@@ -1,13 +1,13 @@
 train:
   task: facing
   num_envs: 64
-  samples: 2500000
+  samples: 1500000
   seed: 0
   ppo:
     horizon: 32
     epochs: 4
     minibatches: 4
-    lr: 5.0e-05
+    lr: 2.0e-05
     disc_lr: 0.0001
     clip: 0.2
     gamma: 0.99
@@ -20,8 +20,8 @@ train:
     task_weight_init: 3.0
     task_weight_gain: 0.5
     task_reward_target: null
-    track_weight: 0.5
-    track_anneal_samples: 16000000
+    track_weight: 0.42
+    track_anneal_samples: 13500000
     bc_epochs: 0
     bc_lr: 0.001
     alive_bonus: 0.05
@@ -38,7 +38,7 @@ train:
     hidden_layers: null
   env:
     episode_s: 10.0
-    rsi_prob: 0.9
+    rsi_prob: 0.5
     fall_height: 0.3
     fall_on_contact: true
     fall_contact_height: 0.15
@@ -60,3 +60,6 @@ train:
     face_block_weight: 0.0
     location_near_m: 2.0
     direction_block_m: 5.0
+    approach_speed_mps: 0.5
+    facing_point_prob: 0.0
+  snapshot_samples: 250000
