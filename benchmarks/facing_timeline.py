@@ -21,7 +21,7 @@ from pathlib import Path
 import torch
 
 from padl.errors import PadlError
-from padl.rl.evaluate import open_trained_run
+from padl.rl.evaluate import follow_clips, open_trained_run
 
 
 @torch.no_grad()
@@ -32,14 +32,12 @@ def facing_timeline(run: Path, distance: float, episodes: int, seed: int, clip: 
         if trainer.cfg.task != "facing":
             raise PadlError(f"{run}: a {trainer.cfg.task} policy, not a facing one")
         env.library.sample_only([clip])
-        obs = env.reset()
+        trainer.obs = env.reset()
         up = torch.ones(episodes, dtype=torch.bool)
         per_second = {}
         per = round(1.0 / sim.control_dt)
-        for i in range(1, 10 * per):  # the episode's last step restarts it: stop before
-            step = env.step(trainer.policy.distribution(trainer.obs_norm(obs)).mean)
-            up &= ~step.terminated
-            obs = step.obs
+        # the episode's last step restarts it: stop before
+        for i, (step, up, *_) in enumerate(follow_clips(env, trainer, 10 * per - 1, zero_action=False), start=1):
             if i % per == 0 and up.any():
                 st = step.state
                 err = env.task.heading_error_deg(st)[up]

@@ -109,8 +109,9 @@ def test_discriminator_reward_rises_on_the_reference_motion():
     assert r_real > r_policy
 
 
-def _trained(tmp_path, name, samples, resume=False, task=None):
-    """A small run (the skill task on its own simulator; `task`: a TaskConfig for facing)."""
+def _trained(tmp_path, name, samples, resume=False, facing_goal=None):
+    """A small run: the skill task on its own simulator, or with `facing_goal` (a TaskConfig)
+    the facing task under it."""
     from padl.rl.trainer import make_env
 
     latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
@@ -119,8 +120,8 @@ def _trained(tmp_path, name, samples, resume=False, task=None):
                                                                 track_anneal_samples=1000),
                       network=NetworkConfig(discriminator_hidden=(32,)))
     torch.manual_seed(123)
-    if task is not None:
-        cfg.task, cfg.goal, cfg.seed = "facing", task, 7
+    if facing_goal is not None:
+        cfg.task, cfg.goal, cfg.seed = "facing", facing_goal, 7
         sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
     else:
         sim = make_simulator(SimConfig(num_envs=4))
@@ -144,10 +145,10 @@ def test_resume_restores_the_facing_tasks_target_points(tmp_path):
     from padl.env.tasks.tasks import TaskConfig
 
     goal = TaskConfig(facing_point_prob=1.0)
-    straight = _trained(tmp_path, "straight", 96, task=goal)
-    half = _trained(tmp_path, "halves", 64, task=goal)
+    straight = _trained(tmp_path, "straight", 96, facing_goal=goal)
+    half = _trained(tmp_path, "halves", 64, facing_goal=goal)
     assert half["task_is_point"].all() and half["task_point"].abs().sum() > 0  # saved with the run
-    resumed = _trained(tmp_path, "halves", 96, resume=True, task=goal)
+    resumed = _trained(tmp_path, "halves", 96, resume=True, facing_goal=goal)
     for net in ("policy", "value"):
         for k in straight[net]:
             assert torch.equal(straight[net][k], resumed[net][k]), (net, k)
