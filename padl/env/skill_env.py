@@ -4,7 +4,8 @@ Observation = character observation (140) + task goal + skill latent z. Each
 episode an environment draws a clip (by dataset weight); z is that clip's
 motion latent, the clip supplies the discriminator's positives, and (with
 probability `rsi_prob`) the episode starts from a random state of it
-(reference-state initialisation); otherwise from the standing pose. Episodes end
+(reference-state initialisation); otherwise from the standing pose. With `latent_noise` the
+policy sees a perturbed z (the discriminator the clip's). Episodes end
 on a fall (a non-foot body on the floor, or the pelvis below `fall_height`) or
 when the physics engine restarted the environment after an instability, and are
 truncated after `episode_s` seconds.
@@ -24,6 +25,7 @@ from padl.env.humanoid_env import compute_fallen, non_foot_mask, physics_restart
 from padl.env.observations import heading_planar_velocity, observation_indices, observation_size, observe_state
 from padl.env.tasks.rewards import velocity_toward
 from padl.env.tasks.tasks import SkillTask
+from padl.errors import PadlError
 from padl.motion.library import MotionLibrary
 from padl.sim.base import Simulator, SimState
 
@@ -60,6 +62,20 @@ class SkillEnvConfig:
     # pointed at the target block (world frame), so the share pays for walking to the block at
     # the clip's pace; false = the clip's own direction (the skill and facing tasks always)
     track_root_vel_toward_goal: bool = False
+    # the policy's z per episode = normalise(z_clip + latent_noise * e / sqrt(D)), e ~ N(0, I):
+    # a policy that also meets z near its clips' (a skill command's text latent lands between
+    # clips); the discriminator keeps the clip's own z. 0 = the clip's z (the paper)
+    latent_noise: float = 0.0
+
+    def __post_init__(self):
+        if not self.latent_noise >= 0:  # NaN too
+            raise PadlError(f"env.latent_noise must be >= 0, got {self.latent_noise}")
+
+
+def perturb_latents(z: Tensor, e: Tensor, scale: float) -> Tensor:
+    """normalise(z + scale * e / sqrt(D)) row by row: for e ~ N(0, I) the perturbation's length
+    is about `scale`, so the cosine to z is about 1 / sqrt(1 + scale^2)."""
+    return torch.nn.functional.normalize(z + scale * e / z.shape[-1] ** 0.5, dim=-1)
 
 
 def paper_env_config() -> SkillEnvConfig:
@@ -110,6 +126,7 @@ class SkillEnv:
         self._clip_fall_height = (clip_low.clamp(max=self.config.fall_height) if self.config.clip_fall_height
                                   else torch.full_like(clip_low, self.config.fall_height))
         self.clips = torch.zeros(self.num_envs, dtype=torch.long)
+        self.obs_latents = self.clip_latents[self.clips]  # (N, D) the z the policy sees this episode
         self.steps = torch.zeros(self.num_envs, dtype=torch.long)
         self._standing = torch.as_tensor(default_qpos(), dtype=torch.float64)
         self._char_obs = torch.zeros(self.num_envs, self.char_obs_size)
@@ -146,7 +163,7 @@ class SkillEnv:
                               state.body_pos[..., 2], self.config.fall_contact_height)
 
     def _policy_obs(self, char_obs: Tensor, state: SimState) -> Tensor:
-        return torch.cat((char_obs, self.task.goal_features(state), self.clip_latents[self.clips]), dim=-1)
+        return torch.cat((char_obs, self.task.goal_features(state), self.obs_latents), dim=-1)
 
     def _reset_envs(self, ids: Tensor) -> None:
         m = ids.numel()
@@ -160,9 +177,19 @@ class SkillEnv:
         blocks = self.task.reset(ids, qpos[:, :2], heading_angle(qpos[:, 3:7]))
         self.sim.reset(ids, qpos, qvel, *(blocks or ()))
         self.clips[ids] = clips
+        self.obs_latents[ids] = self.episode_latents(clips)
         self.steps[ids] = 0
         self.ref_start[ids] = times
         self.tracked[ids] = rsi
+
+    def episode_latents(self, clips: Tensor) -> Tensor:
+        """(M, D) the z the policy sees in new episodes of `clips`: the clips' latents, perturbed
+        and renormalised when `latent_noise` > 0 (only then does it draw from the generator)."""
+        z = self.clip_latents[clips]
+        if self.config.latent_noise > 0:
+            e = torch.randn(z.shape, generator=self.generator)
+            z = perturb_latents(z, e, self.config.latent_noise)
+        return z
 
     def reset(self) -> Tensor:
         self._reset_envs(torch.arange(self.num_envs))

@@ -22,7 +22,8 @@ def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: f
     """A training run's environment and trainer with its policy, discriminator, normalisers and
     task weight loaded (value and optimisers fresh), for evaluation and measurements.
     `rsi_prob` overrides the run's share of reference-state starts; blocks are placed in any
-    direction whatever the run's training curriculum (goal.block_angle_deg); `goal` = `key=value`
+    direction whatever the run's training curriculum (goal.block_angle_deg), and the policy sees
+    its clips' z unperturbed whatever env.latent_noise it was trained with; `goal` = `key=value`
     overrides of the run's goal config after that (e.g. facing_point_prob=1). -> (sim, env,
     trainer); close `sim` when done."""
     config, tensors, _ = read_checkpoint(checkpoint)
@@ -34,6 +35,7 @@ def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: f
     cfg = train_config_from_saved(config["train"])
     if rsi_prob is not None:
         cfg.env.rsi_prob = rsi_prob
+    cfg.env.latent_noise = 0.0  # measured on the z it is given, as `padl play` runs it
     # a training curriculum's narrower block directions are not the task: measure on all of them
     cfg.goal.block_angle_deg, cfg.goal.block_angle_curriculum_samples = 180.0, 0
     if goal:
@@ -79,7 +81,8 @@ def follow_clips(env, trainer: SkillTrainer, steps: int, zero_action: bool):
 @torch.no_grad()
 def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding: Path | None = None,
                   dataset: Path | None = None, rsi_prob: float | None = None, clips: list[str] | None = None,
-                  detail: bool = False, goal: list[str] | None = None) -> dict:
+                  detail: bool = False, goal: list[str] | None = None,
+                  latent: torch.Tensor | None = None) -> dict:
     """Run the policy's mean action for `episodes` episodes on up to 32 parallel environments.
     Success: skill = no fall; facing = heading error < 15 degrees at the episode's end;
     location = pelvis within 1 m of the target at any time; strike = the block tipped.
@@ -89,7 +92,9 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
     and the mean approach speed: the pelvis's ground velocity along the direction to the block,
     averaged over each episode's steps, then over episodes (a character that walks in circles
     moves at its speed but approaches at ~0). `goal`: overrides of the goal config
-    (open_trained_run)."""
+    (open_trained_run). `latent` (D,): every episode's z, whatever its clip (e.g. a skill
+    command's text latent, as `padl play` conditions the policy); the clips still supply the
+    reference starts and the discriminator's view of the returns."""
     n = min(episodes, 32)
     sim, env, trainer = open_trained_run(checkpoint, n, seed, rsi_prob=rsi_prob, embedding=embedding,
                                          dataset=dataset, goal=goal)
@@ -98,6 +103,11 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
     with sim:
         if clips:  # inside `with`: an unknown clip closes the simulator too
             env.library.sample_only(clips)
+        if latent is not None:
+            if latent.shape != (env.latent_dim,):
+                raise PadlError(f"latent of shape {tuple(latent.shape)}, the run's z has {env.latent_dim}")
+            env.clip_latents = latent.float().expand_as(env.clip_latents).clone()
+        if clips or latent is not None:
             trainer.obs = env.reset()
         done_returns, done_lengths, falls, successes = [], [], [], []
         start_dist, closest_dist, approach_speed = [], [], []

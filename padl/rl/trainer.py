@@ -258,6 +258,7 @@ class SkillTrainer:
             "env_clips": self.env.clips.clone(), "env_steps": self.env.steps.clone(),
             "env_char_obs": self.env._char_obs.clone(), "obs": self.obs.clone(),
             "env_ref_start": self.env.ref_start.clone(), "env_tracked": self.env.tracked.clone(),
+            "env_obs_latents": self.env.obs_latents.clone(),
             **{f"task_{k}": v.clone() for k, v in self.env.task.episode_state().items()},
             "episode_len": self.episode_len.clone(), "finished_lengths": torch.tensor(self.finished_lengths[-1000:]),
         }
@@ -340,6 +341,9 @@ class SkillTrainer:
         if "env_ref_start" in tensors:  # runs saved before the tracking reward existed lack these
             self.env.ref_start.copy_(tensors["env_ref_start"])
             self.env.tracked.copy_(tensors["env_tracked"])
+        # the z the policy sees in the running episodes (runs before env.latent_noise: the clips')
+        self.env.obs_latents = (tensors["env_obs_latents"].clone() if "env_obs_latents" in tensors
+                                else self.env.clip_latents[self.env.clips])
         self.obs = tensors["obs"].clone()
         self.episode_len = tensors["episode_len"].clone()
         self.finished_lengths = tensors["finished_lengths"].tolist()

@@ -41,6 +41,48 @@ def test_episodes_rsi_latents_and_termination():
         assert terminations > 0  # the zero action does not keep the character up
 
 
+def test_perturb_latents_by_hand():
+    from padl.env.skill_env import perturb_latents
+
+    z = torch.tensor([[1.0, 0.0, 0.0, 0.0], [0.0, 0.6, 0.8, 0.0]])
+    e = torch.tensor([[0.0, 2.0, 0.0, 0.0], [1.0, 0.0, 0.0, -1.0]])
+    out = perturb_latents(z, e, 0.5)  # z + 0.5 e / 2
+    assert torch.allclose(out[0], torch.tensor([1.0, 0.5, 0.0, 0.0]) / 1.25 ** 0.5)
+    assert torch.allclose(out[1], torch.tensor([0.25, 0.6, 0.8, -0.25]) / 1.125 ** 0.5)
+    assert torch.equal(perturb_latents(z, e, 0.0), z)
+    # in 128-D with Gaussian e the cosine to z is about 1 / sqrt(1 + scale^2)
+    big = torch.nn.functional.normalize(torch.randn(2000, 128, generator=torch.Generator().manual_seed(0)), dim=-1)
+    cos = (perturb_latents(big, torch.randn(2000, 128, generator=torch.Generator().manual_seed(1)), 0.75) * big).sum(-1)
+    assert abs(cos.mean().item() - 0.8) < 0.02
+
+
+def test_latent_noise_perturbs_the_policys_z_per_episode_not_the_discriminators():
+    library = MotionLibrary(load_dataset())
+    latents = _latents().float()
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        env = SkillEnv(sim, library, latents, SkillEnvConfig(episode_s=0.3, rsi_prob=1.0, latent_noise=0.5),
+                       torch.Generator().manual_seed(3))
+        obs = env.reset()
+        z = obs[:, 140:]
+        assert torch.allclose(z.norm(dim=-1), torch.ones(4))
+        cos = (z * latents[env.clips]).sum(-1)
+        assert (cos < 0.99).all() and (cos > 0.6).all()  # near the clip's z, not it
+        renewed = 0
+        for _ in range(12):
+            clips_before, z_before = env.clips.clone(), env.obs_latents.clone()
+            step = env.step(torch.zeros(4, env.action_size))
+            assert torch.equal(step.latents, latents[step.clips])  # the discriminator's z: the clip's
+            assert torch.equal(step.pre_reset_obs[:, 140:], z_before)  # fixed within an episode
+            done = step.terminated | step.truncated
+            assert torch.equal(step.obs[:, 140:], env.obs_latents)
+            assert not torch.isclose(env.obs_latents[done], z_before[done]).all(-1).any()  # redrawn
+            renewed += int(done.sum())
+            assert torch.equal(env.clips[~done], clips_before[~done])
+        assert renewed >= 4
+    with pytest.raises(Exception, match="latent_noise"):
+        SkillEnvConfig(latent_noise=-0.1)
+
+
 def test_clip_fall_height_follows_each_clips_lowest_pelvis():
     library = MotionLibrary(load_dataset())
     latents = _latents()

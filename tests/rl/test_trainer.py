@@ -109,9 +109,9 @@ def test_discriminator_reward_rises_on_the_reference_motion():
     assert r_real > r_policy
 
 
-def _trained(tmp_path, name, samples, resume=False, facing_goal=None):
-    """A small run: the skill task on its own simulator, or with `facing_goal` (a TaskConfig)
-    the facing task under it."""
+def _trained(tmp_path, name, samples, resume=False, facing_goal=None, env_config=None):
+    """A small run: the skill task on its own simulator (under `env_config`, default the
+    defaults), or with `facing_goal` (a TaskConfig) the facing task under it."""
     from padl.rl.trainer import make_env
 
     latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
@@ -125,7 +125,8 @@ def _trained(tmp_path, name, samples, resume=False, facing_goal=None):
         sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
     else:
         sim = make_simulator(SimConfig(num_envs=4))
-        env = SkillEnv(sim, MotionLibrary(load_dataset()), latents, SkillEnvConfig(), torch.Generator().manual_seed(7))
+        cfg.env = env_config or SkillEnvConfig()
+        env = SkillEnv(sim, MotionLibrary(load_dataset()), latents, cfg.env, torch.Generator().manual_seed(7))
     with sim:
         train_skill(env, cfg, tmp_path / name, progress=False, resume=resume)
     return read_checkpoint(tmp_path / name)[1]
@@ -153,6 +154,19 @@ def test_resume_restores_the_facing_tasks_target_points(tmp_path):
         for k in straight[net]:
             assert torch.equal(straight[net][k], resumed[net][k]), (net, k)
     assert torch.equal(straight["task_point"], resumed["task_point"])
+
+
+def test_resume_restores_the_policys_perturbed_latents(tmp_path):
+    noisy = SkillEnvConfig(latent_noise=0.5)
+    straight = _trained(tmp_path, "straight", 96, env_config=noisy)
+    half = _trained(tmp_path, "halves", 64, env_config=noisy)
+    clip_z = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"].float()[half["env_clips"]]
+    assert not torch.allclose(half["env_obs_latents"], clip_z)  # saved with the run, perturbed
+    resumed = _trained(tmp_path, "halves", 96, resume=True, env_config=noisy)
+    for net in ("policy", "value", "discriminator"):
+        for k in straight[net]:
+            assert torch.equal(straight[net][k], resumed[net][k]), (net, k)
+    assert torch.equal(straight["env_obs_latents"], resumed["env_obs_latents"])
 
 
 def test_eval_task_json(tmp_path, capsys):
@@ -433,6 +447,38 @@ def test_eval_under_fixed_starts_and_skills_reports_block_distances(tmp_path, mo
     assert out["mean_approach_speed_mps"] == pytest.approx(by_hand, abs=1e-3)
     plain = evaluate_task(tmp_path / "loc", episodes=2)
     assert "mean_closest_distance_m" not in plain  # `padl eval task`'s keys stay as they are
+
+
+def test_eval_under_a_given_latent_conditions_every_episode_on_it(tmp_path, monkeypatch):
+    """`evaluate_task(latent=z)`: the policy sees z (the observation's last D entries) at every
+    step of every episode, resets included, whatever the episode's clip; a z of the wrong size
+    is refused."""
+    from padl.errors import PadlError
+    from padl.rl.evaluate import evaluate_task
+    from padl.rl.trainer import make_env
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(task="strike", num_envs=2, samples=16, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2),
+                      network=NetworkConfig(discriminator_hidden=(32,)))
+    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
+    with sim:
+        train_skill(env, cfg, tmp_path / "run", progress=False)
+    z = torch.nn.functional.normalize(torch.randn(latents.shape[1]), dim=0)
+    real_step, seen = SkillEnv.step, []
+
+    def step(self, actions):
+        out = real_step(self, actions)
+        seen.append((out.obs[:, -z.shape[0]:].clone(), out.latents.clone(), self.clips.clone()))
+        return out
+
+    monkeypatch.setattr(SkillEnv, "step", step)
+    evaluate_task(tmp_path / "run", episodes=3, latent=z)
+    obs_z, disc_z, clips = (torch.stack(x) for x in zip(*seen))
+    assert (clips != clips[0]).any()  # episodes ended and others began (an untrained policy falls)
+    assert torch.allclose(obs_z, z.expand_as(obs_z)) and torch.allclose(disc_z, z.expand_as(disc_z))
+    assert not torch.allclose(latents[clips[0]].float(), z.expand(clips.shape[1], -1))  # not the clips' own z
+    with pytest.raises(PadlError, match="latent of shape"):
+        evaluate_task(tmp_path / "run", episodes=1, latent=z[:5])
 
 
 def test_policy_mirror_maps_a_mirrored_scene_onto_its_observation():
