@@ -1,6 +1,6 @@
 """`padl eval task` under fixed conditions, so that runs trained differently compare.
 
-    python benchmarks/task_eval.py RUN_DIR [RUN_DIR ...] [--episodes 32] [--seed 0] [--standing] [--clip walk ...] [--per-clip] [--goal KEY=VALUE ...] [--skill-text TEXT]
+    python benchmarks/task_eval.py RUN_DIR [RUN_DIR ...] [--episodes 32] [--seed 0] [--standing] [--clip walk ...] [--per-clip] [--goal KEY=VALUE ...] [--skill-text TEXT] [--threads 0]
 
 `padl eval task` starts each run's episodes as that run was trained (its own
 share of reference-state starts, all the dataset's clips by weight). Here every
@@ -44,6 +44,8 @@ def main() -> None:
                         help="override of the runs' goal config (repeatable)")
     parser.add_argument("--skill-text", default=None, metavar="TEXT",
                         help="every episode's z = this skill command's text latent, as in padl play")
+    parser.add_argument("--threads", type=int, default=0,
+                        help="simulator threads (0: one per core; 1 beside a training run)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     try:
@@ -57,7 +59,8 @@ def main() -> None:
         for run in args.runs:
             for clips in groups:
                 result = evaluate_task(run, args.episodes, args.seed, rsi_prob=0.0 if args.standing else 1.0,
-                                       clips=clips, detail=True, goal=args.goal, latent=latent)
+                                       clips=clips, detail=True, goal=args.goal, latent=latent,
+                                       threads=args.threads)
                 result.update(run=str(run), start="standing" if args.standing else "clip", clips=clips or "all",
                               **({"goal": args.goal} if args.goal else {}),
                               **({"skill_text": args.skill_text} if latent is not None else {}))

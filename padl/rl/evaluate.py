@@ -18,14 +18,17 @@ from padl.rl.trainer import SkillTrainer, make_env, train_config_from_saved
 
 
 def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: float | None = None,
-                     embedding: Path | None = None, dataset: Path | None = None, goal: list[str] | None = None):
+                     embedding: Path | None = None, dataset: Path | None = None, goal: list[str] | None = None,
+                     threads: int = 0):
     """A training run's environment and trainer with its policy, discriminator, normalisers and
     task weight loaded (value and optimisers fresh), for evaluation and measurements.
     `rsi_prob` overrides the run's share of reference-state starts; blocks are placed in any
     direction whatever the run's training curriculum (goal.block_angle_deg), and the policy sees
     its clips' z unperturbed whatever env.latent_noise it was trained with; `goal` = `key=value`
-    overrides of the run's goal config after that (e.g. facing_point_prob=1). -> (sim, env,
-    trainer); close `sim` when done."""
+    overrides of the run's goal config after that (e.g. facing_point_prob=1); `threads` = the
+    simulator's stepping threads (0: one per core; 1 beside a training run, whose spinning
+    threads would otherwise contend with these for the cores). -> (sim, env, trainer); close
+    `sim` when done."""
     config, tensors, _ = read_checkpoint(checkpoint)
     if "train" not in config:
         raise PadlError(f"{checkpoint}: not a policy checkpoint")
@@ -42,7 +45,8 @@ def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: f
         cfg.goal = apply_overrides(cfg.goal, goal)
     latents = read_checkpoint(embedding or default_checkpoint_dir())[1]["clip_latents"]
     torch.manual_seed(seed)
-    sim, env = make_env(cfg, MotionLibrary(load_dataset(dataset)), latents, num_envs=num_envs, seed=seed)
+    sim, env = make_env(cfg, MotionLibrary(load_dataset(dataset)), latents, num_envs=num_envs, seed=seed,
+                        threads=threads)
     try:
         trainer = SkillTrainer(env, cfg)
         for name, module in (("policy", trainer.policy), ("discriminator", trainer.disc),
@@ -82,7 +86,7 @@ def follow_clips(env, trainer: SkillTrainer, steps: int, zero_action: bool):
 def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding: Path | None = None,
                   dataset: Path | None = None, rsi_prob: float | None = None, clips: list[str] | None = None,
                   detail: bool = False, goal: list[str] | None = None,
-                  latent: torch.Tensor | None = None) -> dict:
+                  latent: torch.Tensor | None = None, threads: int = 0) -> dict:
     """Run the policy's mean action for `episodes` episodes on up to 32 parallel environments.
     Success: skill = no fall; facing = heading error < 15 degrees at the episode's end;
     location = pelvis within 1 m of the target at any time; strike = the block tipped.
@@ -94,10 +98,10 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
     moves at its speed but approaches at ~0). `goal`: overrides of the goal config
     (open_trained_run). `latent` (D,): every episode's z, whatever its clip (e.g. a skill
     command's text latent, as `padl play` conditions the policy); the clips still supply the
-    reference starts and the discriminator's view of the returns."""
+    reference starts and the discriminator's view of the returns. `threads`: open_trained_run."""
     n = min(episodes, 32)
     sim, env, trainer = open_trained_run(checkpoint, n, seed, rsi_prob=rsi_prob, embedding=embedding,
-                                         dataset=dataset, goal=goal)
+                                         dataset=dataset, goal=goal, threads=threads)
     cfg = trainer.cfg
     block_task = env.task.num_blocks > 0
     with sim:

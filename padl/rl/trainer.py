@@ -426,15 +426,17 @@ def policy_observation_mirror(env: SkillEnv) -> PolicyMirror:
     return PolicyMirror(SignedPermutation.concat(observation_mirror(), goal, latent), hinge_mirror())
 
 
-def make_env(cfg: "TrainConfig", library, latents: Tensor, num_envs: int | None = None, seed: int | None = None):
-    """The simulator (with a target block when the task needs one) and the task environment."""
+def make_env(cfg: "TrainConfig", library, latents: Tensor, num_envs: int | None = None, seed: int | None = None,
+             threads: int = 0):
+    """The simulator (with a target block when the task needs one; `threads` stepping threads,
+    0 = one per core) and the task environment."""
     from padl.sim import BlockConfig, SceneConfig, SimConfig, make_simulator
 
     n = num_envs or cfg.num_envs
     generator = torch.Generator().manual_seed(cfg.seed if seed is None else seed)
     task = make_task(cfg.task, n, cfg.goal, generator=generator)
     scene = SceneConfig(blocks=[BlockConfig("red", (3.0, 0.0))] * task.num_blocks)
-    sim = make_simulator(SimConfig(num_envs=n), scene)
+    sim = make_simulator(SimConfig(num_envs=n, threads=threads), scene)
     return sim, SkillEnv(sim, library, latents, cfg.env, generator, task)
 
 

@@ -404,9 +404,11 @@ def test_open_trained_run_overrides_the_goal_config_and_refuses_unknown_keys(tmp
     from padl.rl.evaluate import open_trained_run
 
     _trained(tmp_path, "run", 32)
-    sim, env, _ = open_trained_run(tmp_path / "run", num_envs=2, goal=["min_distance=3", "facing_point_prob=1"])
+    sim, env, _ = open_trained_run(tmp_path / "run", num_envs=2, goal=["min_distance=3", "facing_point_prob=1"],
+                                   threads=1)
     with sim:
         assert env.task.config.min_distance == 3.0 and env.task.config.facing_point_prob == 1.0
+        assert sim.threads == 1  # one stepping thread (the default is one per core)
     with pytest.raises(PadlError, match="unknown key"):
         open_trained_run(tmp_path / "run", num_envs=2, goal=["no_such_key=1"])
     with pytest.raises(PadlError, match="facing_point_prob"):

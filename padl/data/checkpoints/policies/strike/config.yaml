@@ -1,7 +1,7 @@
 train:
   task: strike
   num_envs: 64
-  samples: 2000000
+  samples: 3000000
   seed: 0
   ppo:
     horizon: 32
@@ -20,8 +20,8 @@ train:
     task_weight_init: 3.0
     task_weight_gain: 0.5
     task_reward_target: null
-    track_weight: 0.375
-    track_anneal_samples: 12000000
+    track_weight: 0.31
+    track_anneal_samples: 10000000
     bc_epochs: 0
     bc_lr: 0.001
     alive_bonus: 0.05

@@ -1,0 +1,162 @@
+clips:
+- id: backflip
+  file: backflip.npz
+  captions:
+  - do a backflip
+  - jump up and flip over backwards
+  - a standing back somersault
+  weight: 0.05
+  loop: true
+- id: cartwheel
+  file: cartwheel.npz
+  captions:
+  - do a cartwheel
+  - turn sideways over the hands and land on the feet
+  - a cartwheel to the side
+  weight: 0.05
+  loop: true
+- id: crawl
+  file: crawl.npz
+  captions:
+  - crawl forward on hands and knees
+  - crawl along the ground
+  - move forward on all fours
+  weight: 0.05
+  loop: true
+- id: dance_a
+  file: dance_a.npz
+  captions:
+  - dance
+  - a cheerful dance with swaying arms
+  - dance in place and wave the arms
+  weight: 0.05
+  loop: true
+- id: dance_b
+  file: dance_b.npz
+  captions:
+  - dance energetically
+  - a lively dance with big arm swings
+  - groove to the music
+  weight: 0.05
+  loop: true
+- id: dance_spin
+  file: dance_spin.npz
+  captions:
+  - spin around while dancing
+  - a dance turn on one foot
+  - pirouette
+  weight: 0.05
+  loop: true
+- id: getup_facedown
+  file: getup_facedown.npz
+  captions:
+  - get up from lying face down
+  - push up off the floor and stand up
+  - rise from the ground after falling on the belly
+  weight: 0.05
+  loop: false
+- id: getup_faceup
+  file: getup_faceup.npz
+  captions:
+  - get up from lying on the back
+  - stand up after falling backwards
+  - sit up and rise to the feet
+  weight: 0.05
+  loop: false
+- id: jog
+  file: jog.npz
+  captions:
+  - jog forward
+  - a light jog
+  - run at an easy pace
+  weight: 1.0
+  loop: true
+- id: jump
+  file: jump.npz
+  captions:
+  - jump forward
+  - leap ahead with both feet
+  - a big forward jump
+  weight: 0.05
+  loop: true
+- id: kick
+  file: kick.npz
+  captions:
+  - kick
+  - a front kick with the right leg
+  - kick forward
+  weight: 0.6
+  loop: false
+- id: punch
+  file: punch.npz
+  captions:
+  - punch
+  - throw a punch with the right arm
+  - strike forward with the fist
+  weight: 0.3
+  loop: false
+- id: roll
+  file: roll.npz
+  captions:
+  - roll forward
+  - a forward roll on the ground
+  - tumble forward and come back up
+  weight: 0.05
+  loop: true
+- id: run
+  file: run.npz
+  captions:
+  - run forward
+  - sprint
+  - run fast
+  weight: 1.0
+  loop: true
+- id: sideflip
+  file: sideflip.npz
+  captions:
+  - do a side flip
+  - flip sideways in the air
+  - an aerial side somersault
+  weight: 0.05
+  loop: true
+- id: spin
+  file: spin.npz
+  captions:
+  - spin in place
+  - turn around on the spot
+  - a full turn
+  weight: 0.05
+  loop: true
+- id: spinkick
+  file: spinkick.npz
+  captions:
+  - spin kick
+  - a spinning roundhouse kick
+  - turn and kick high
+  weight: 0.3
+  loop: true
+- id: stealthy_walk
+  file: stealthy_walk.npz
+  captions:
+  - sneak forward
+  - walk stealthily
+  - tiptoe forward quietly
+  weight: 0.3
+  loop: true
+- id: walk
+  file: walk.npz
+  captions:
+  - walk forward
+  - a relaxed walk
+  - stroll ahead
+  - walk at a normal pace
+  weight: 1.0
+  loop: true
+- id: zombie_walk
+  file: zombie_walk.npz
+  captions:
+  - walk like a zombie
+  - shamble forward with arms stretched out
+  - stagger forward slowly
+  weight: 0.3
+  loop: true
