@@ -415,16 +415,23 @@ def test_open_trained_run_overrides_the_goal_config_and_refuses_unknown_keys(tmp
         open_trained_run(tmp_path / "run", num_envs=2, goal=["facing_point_prob=2"])
 
 
-def test_eval_under_fixed_starts_and_skills_reports_block_distances(tmp_path, monkeypatch):
-    from padl.rl.evaluate import evaluate_task
+def _tiny_task_run(out, task, num_envs, samples):
+    """A few-iteration run of `task` written to `out`; -> the shipped embedding's clip latents."""
     from padl.rl.trainer import make_env
 
     latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
-    cfg = TrainConfig(task="location", num_envs=4, samples=32, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2),
-                      network=NetworkConfig(discriminator_hidden=(32,)))
+    cfg = TrainConfig(task=task, num_envs=num_envs, samples=samples,
+                      ppo=PPOConfig(horizon=8, epochs=1, minibatches=2), network=NetworkConfig(discriminator_hidden=(32,)))
     sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
     with sim:
-        train_skill(env, cfg, tmp_path / "loc", progress=False)
+        train_skill(env, cfg, out, progress=False)
+    return latents
+
+
+def test_eval_under_fixed_starts_and_skills_reports_block_distances(tmp_path, monkeypatch):
+    from padl.rl.evaluate import evaluate_task
+
+    _tiny_task_run(tmp_path / "loc", "location", num_envs=4, samples=32)
     real_step, seen, speeds, ends = SkillEnv.step, [], [], []
 
     def step(self, actions):
@@ -457,14 +464,8 @@ def test_eval_under_a_given_latent_conditions_every_episode_on_it(tmp_path, monk
     is refused."""
     from padl.errors import PadlError
     from padl.rl.evaluate import evaluate_task
-    from padl.rl.trainer import make_env
 
-    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
-    cfg = TrainConfig(task="strike", num_envs=2, samples=16, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2),
-                      network=NetworkConfig(discriminator_hidden=(32,)))
-    sim, env = make_env(cfg, MotionLibrary(load_dataset()), latents)
-    with sim:
-        train_skill(env, cfg, tmp_path / "run", progress=False)
+    latents = _tiny_task_run(tmp_path / "run", "strike", num_envs=2, samples=16)
     z = torch.nn.functional.normalize(torch.randn(latents.shape[1]), dim=0)
     real_step, seen = SkillEnv.step, []
 
