@@ -64,12 +64,13 @@ class SkillEnvConfig:
     track_root_vel_toward_goal: bool = False
     # the policy's z per episode = normalise(z_clip + latent_noise * e / sqrt(D)), e ~ N(0, I):
     # a policy that also meets z near its clips' (a skill command's text latent lands between
-    # clips); the discriminator keeps the clip's own z. 0 = the clip's z (the paper)
+    # clips); the discriminator keeps the clip's own z, and so does the reference-action warm-up
+    # (ppo.bc_epochs). 0 = the clip's z (the paper)
     latent_noise: float = 0.0
 
     def __post_init__(self):
-        if not self.latent_noise >= 0:  # NaN too
-            raise PadlError(f"env.latent_noise must be >= 0, got {self.latent_noise}")
+        if not 0 <= self.latent_noise < float("inf"):  # NaN too
+            raise PadlError(f"env.latent_noise must be finite and >= 0, got {self.latent_noise}")
 
 
 def perturb_latents(z: Tensor, e: Tensor, scale: float) -> Tensor:
@@ -89,7 +90,7 @@ class SkillStep:
     char_obs_prev: Tensor  # (N, 140) s
     char_obs_next: Tensor  # (N, 140) s' before any reset
     clips: Tensor  # (N,) clip of each environment during this step
-    latents: Tensor  # (N, D) z during this step
+    latents: Tensor  # (N, D) the clip's z during this step (the discriminator's; the policy's is obs[:, -D:])
     terminated: Tensor  # (N,) bool: fell, the task ended the episode, or the physics restarted
     fell: Tensor  # (N,) bool: fell
     truncated: Tensor  # (N,) bool: reached the episode length

@@ -97,8 +97,10 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
     averaged over each episode's steps, then over episodes (a character that walks in circles
     moves at its speed but approaches at ~0). `goal`: overrides of the goal config
     (open_trained_run). `latent` (D,): every episode's z, whatever its clip (e.g. a skill
-    command's text latent, as `padl play` conditions the policy); the clips still supply the
-    reference starts and the discriminator's view of the returns. `threads`: open_trained_run."""
+    command's text latent, as `padl play` conditions the policy; the returns' skill reward is
+    then D(s, s', latent)); the episodes' clips still supply the reference starts and the
+    fall thresholds (env.clip_fall_height: crawl, roll and the get-ups go lower).
+    `threads`: open_trained_run."""
     n = min(episodes, 32)
     sim, env, trainer = open_trained_run(checkpoint, n, seed, rsi_prob=rsi_prob, embedding=embedding,
                                          dataset=dataset, goal=goal, threads=threads)

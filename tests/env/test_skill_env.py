@@ -2,6 +2,7 @@ import pytest
 import torch
 
 from padl.env.skill_env import SkillEnv, SkillEnvConfig, paper_env_config
+from padl.errors import PadlError
 from padl.motion.dataset import load_dataset
 from padl.motion.library import MotionLibrary
 from padl.sim import SimConfig, make_simulator
@@ -74,13 +75,15 @@ def test_latent_noise_perturbs_the_policys_z_per_episode_not_the_discriminators(
             assert torch.equal(step.latents, latents[step.clips])  # the discriminator's z: the clip's
             assert torch.equal(step.pre_reset_obs[:, 140:], z_before)  # fixed within an episode
             done = step.terminated | step.truncated
+            assert torch.equal(env.obs_latents[~done], z_before[~done])  # kept where no episode ended
             assert torch.equal(step.obs[:, 140:], env.obs_latents)
             assert not torch.isclose(env.obs_latents[done], z_before[done]).all(-1).any()  # redrawn
             renewed += int(done.sum())
             assert torch.equal(env.clips[~done], clips_before[~done])
         assert renewed >= 4
-    with pytest.raises(Exception, match="latent_noise"):
-        SkillEnvConfig(latent_noise=-0.1)
+    for bad in (-0.1, float("inf"), float("nan")):
+        with pytest.raises(PadlError, match="latent_noise"):
+            SkillEnvConfig(latent_noise=bad)
 
 
 def test_clip_fall_height_follows_each_clips_lowest_pelvis():

@@ -409,6 +409,9 @@ def test_open_trained_run_overrides_the_goal_config_and_refuses_unknown_keys(tmp
     with sim:
         assert env.task.config.min_distance == 3.0 and env.task.config.facing_point_prob == 1.0
         assert sim.threads == 1  # one stepping thread (the default is one per core)
+    sim, _, _ = open_trained_run(tmp_path / "run", num_envs=2, threads=2)
+    with sim:
+        assert sim.threads == 2
     with pytest.raises(PadlError, match="unknown key"):
         open_trained_run(tmp_path / "run", num_envs=2, goal=["no_such_key=1"])
     with pytest.raises(PadlError, match="facing_point_prob"):
@@ -505,6 +508,7 @@ def test_policy_mirror_maps_a_mirrored_scene_onto_its_observation():
         sim.reset(torch.arange(4), torch.cat((ref.qpos, mq)), torch.cat((ref.qvel, mv)), blocks,
                   torch.zeros(4, 1, 6, dtype=torch.float64))
         env.clips[:] = torch.tensor([3, 5, 3, 5])  # the same z for a state and its mirror
+        env.obs_latents = env.clip_latents[env.clips]
         env._char_obs = observe_state(sim.get_state(), env.obs_indices)  # the observation of the new states
         obs = env.observation()
         mirror = policy_observation_mirror(env)
