@@ -33,7 +33,6 @@ def facing_timeline(run: Path, distance: float, episodes: int, seed: int, clip: 
             raise PadlError(f"{run}: a {trainer.cfg.task} policy, not a facing one")
         env.library.sample_only([clip])
         trainer.obs = env.reset()
-        up = torch.ones(episodes, dtype=torch.bool)
         per_second = {}
         per = round(1.0 / sim.control_dt)
         # the episode's last step restarts it: stop before
