@@ -240,7 +240,10 @@ def _cmd_train(args: argparse.Namespace) -> None:
     if init is not None and ("policy" not in init or "train" not in init_config):
         raise PadlError(f"{args.init}: not a policy run")
     if args.resume:
-        saved, _, _ = read_checkpoint(out)
+        saved, saved_tensors, _ = read_checkpoint(out)
+        if "train" in saved and "optimizer" not in saved_tensors:
+            raise PadlError(f"{out} holds no training state (a policy average or export); "
+                            "it cannot be resumed, only used with --init")
         cfg = train_config_from_saved(saved["train"])
         if cfg.task != args.task:
             raise PadlError(f"{out} is a {cfg.task} run, not {args.task}")
@@ -275,6 +278,12 @@ def _cmd_train(args: argparse.Namespace) -> None:
             raise PadlError(str(exc)) from None
     metrics.pop("history", None)
     _emit(metrics, args.json)
+
+
+def _cmd_average(args: argparse.Namespace) -> None:
+    from padl.rl.average import average_runs
+
+    _emit(average_runs([Path(r) for r in args.runs], Path(args.out)), args.json)
 
 
 def _cmd_eval_task(args: argparse.Namespace) -> None:
@@ -433,6 +442,12 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a TrainConfig field")
     train.add_argument("--json", action="store_true", help="print JSON only")
     train.set_defaults(func=_cmd_train)
+
+    av = sub.add_parser("average", help="average the policy weights of a run's snapshots into one checkpoint")
+    av.add_argument("runs", nargs="+", metavar="RUN_DIR", help="runs or snapshots of one training lineage")
+    av.add_argument("--out", required=True, help="checkpoint folder to write (must not hold one)")
+    av.add_argument("--json", action="store_true", help="print JSON only")
+    av.set_defaults(func=_cmd_average)
 
     ev = sub.add_parser("eval", help="evaluate trained models")
     ev_sub = ev.add_subparsers(dest="eval_command", required=True, parser_class=_Parser)

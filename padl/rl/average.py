@@ -1,0 +1,78 @@
+"""Policy weight averaging over a run's snapshots (tail averaging, as in SWA).
+
+Task policies trained on from a warm start swing from snapshot to snapshot (a
+strike run's 250k-sample snapshots ranged 0.09-0.75 in success at the same
+evaluation); the mean of the last few snapshots' policy weights acts better
+than the typical snapshot and is chosen without picking among them. All the
+inputs must come from one training lineage (the same network shapes; weights
+far apart in parameter space do not average into a working policy).
+
+The averaged folder is a checkpoint folder (DESIGN.md) that `padl eval task`,
+`benchmarks/task_eval.py`, `padl train --init` and `padl.rl.export.export_policy`
+read: its policy is the mean of the inputs' policies; the value network,
+discriminator, both normalisers and the task weight are the newest input's
+(the observation normaliser moves by under 2 % of a feature's spread between
+snapshots 1M samples apart once a run is a few million samples old). It holds
+no optimiser, random-number or simulator state, so it cannot be resumed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from torch import Tensor
+
+from padl.embedding.checkpoint import read_checkpoint, write_checkpoint
+from padl.errors import PadlError
+
+KEPT_FROM_NEWEST = ("value", "discriminator", "obs_norm", "disc_norm", "task_weight", "samples", "iteration")
+
+
+def average_state_dicts(states: list[dict[str, Tensor]]) -> dict[str, Tensor]:
+    """Element-wise mean of state dicts with the same keys and shapes (in float32, cast
+    back to each tensor's dtype)."""
+    if not states:
+        raise PadlError("nothing to average")
+    keys = list(states[0])
+    for s in states[1:]:
+        if list(s) != keys:
+            raise PadlError("the policies to average have different parameters")
+        for k in keys:
+            if s[k].shape != states[0][k].shape:
+                raise PadlError(f"the policies to average differ in the shape of {k}: "
+                                f"{tuple(states[0][k].shape)} vs {tuple(s[k].shape)}")
+    return {k: (sum(s[k].float() for s in states) / len(states)).to(states[0][k].dtype) for k in keys}
+
+
+def average_runs(runs: list[Path], out: Path) -> dict:
+    """Write to `out` a checkpoint whose policy is the mean of the policies in `runs`
+    (training runs or their snapshots, oldest first or in any order: the newest by samples
+    supplies everything else). -> the summary written to metrics.json."""
+    runs = [Path(r) for r in runs]
+    if len(runs) < 2:
+        raise PadlError("average needs at least two runs or snapshots")
+    if len({r.resolve() for r in runs}) != len(runs):
+        raise PadlError("a run or snapshot is listed twice")
+    if (Path(out) / "model.pt").exists():
+        raise PadlError(f"{out} already holds a checkpoint")
+    loaded = []
+    for r in runs:
+        config, tensors, _ = read_checkpoint(r)
+        if "train" not in config or "policy" not in tensors:
+            raise PadlError(f"{r}: not a policy run")
+        missing = [k for k in KEPT_FROM_NEWEST if k not in tensors]
+        if missing:
+            raise PadlError(f"{r}: lacks {', '.join(missing)} (a slim policy export?); average the training runs")
+        loaded.append((r, config, tensors))
+    tasks = {c["train"]["task"] for _, c, _ in loaded}
+    if len(tasks) > 1:
+        raise PadlError(f"the runs are of different tasks: {', '.join(sorted(tasks))}")
+    loaded.sort(key=lambda item: int(item[2]["samples"]))
+    _, config, newest = loaded[-1]
+    policy = average_state_dicts([t["policy"] for _, _, t in loaded])
+    tensors = {"policy": policy, **{k: newest[k] for k in KEPT_FROM_NEWEST}}
+    summary = {"task": config["train"]["task"], "averaged_from": [str(r) for r, _, _ in loaded],
+               "averaged_samples": [int(t["samples"]) for _, _, t in loaded], "samples": int(newest["samples"])}
+    write_checkpoint(Path(out), config, tensors, summary)
+    return summary
+
