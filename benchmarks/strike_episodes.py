@@ -2,6 +2,7 @@
 whether and when the block tipped, whether the character fell.
 
     python benchmarks/strike_episodes.py RUN_DIR [--clip walk ...] [--episodes 32] [--seed 5] [--summary]
+                                         [--skill-text TEXT] [--goal KEY=VALUE ...] [--threads 0]
 
 Standing starts (as in `padl play`), blocks 2-8 m in any direction, the policy's mean
 action, one 10 s episode per environment (an environment is not restarted after its
@@ -10,7 +11,13 @@ time of the closest approach and of the tip in s, the lowest u* . up, fell) and 
 summary line: the share tipped, the share that came within 0.8 m, the share that came
 within 0.8 m of a block still standing at the end, the mean time of the closest
 approach (session 13: the shipped strike policy reached its blocks late, mostly after
-8 s, blocks 2 m away included). `--summary` prints the summary only.
+8 s, blocks 2 m away included). `--summary` prints the summary only. The summary also
+gives the quartiles of the tip times of the tipped episodes (session 16).
+
+`--skill-text` conditions every episode on one skill command's text latent, and
+`--goal` overrides the run's goal config, as in `task_eval.py`: `padl play`'s demo
+scene is `--goal min_distance=3 --goal max_distance=3 --skill-text "shield charge
+forward"`. `--threads 1` beside a training run.
 """
 
 from __future__ import annotations
@@ -24,19 +31,23 @@ import torch
 
 from padl.env.tasks.rewards import compute_block_up
 from padl.errors import PadlError
-from padl.rl.evaluate import open_trained_run
+from padl.rl.evaluate import condition_on_latent, open_trained_run
 
 NEAR_M = 0.8
 
 
 @torch.no_grad()
-def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None) -> tuple[list[dict], dict]:
-    sim, env, trainer = open_trained_run(run, episodes, seed=seed, rsi_prob=0.0)
+def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None,
+                    latent: torch.Tensor | None = None, goal: list[str] | None = None,
+                    threads: int = 0) -> tuple[list[dict], dict]:
+    sim, env, trainer = open_trained_run(run, episodes, seed=seed, rsi_prob=0.0, goal=goal, threads=threads)
     with sim:
         if trainer.cfg.task != "strike":
             raise PadlError(f"{run}: a {trainer.cfg.task} policy, not a strike one")
         if clips:
             env.library.sample_only(clips)
+        if latent is not None:
+            condition_on_latent(env, latent)
         obs = trainer.obs = env.reset()
         dt, n = sim.control_dt, episodes
         running = torch.ones(n, dtype=torch.bool)
@@ -66,7 +77,10 @@ def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None
                "tipped": round(float(tipped.float().mean()), 4), "near": round(float(near.float().mean()), 4),
                "near_not_tipped": round(float((near & ~tipped).float().mean()), 4),
                "fell": round(float(fell.float().mean()), 4),
-               "mean_closest_at_s": round(float(t_closest.mean()), 2)}
+               "mean_closest_at_s": round(float(t_closest.mean()), 2),
+               "tipped_at_s_quartiles": ([round(float(q), 2) for q in
+                                          torch.quantile(t_tip[tipped], torch.tensor([0.25, 0.5, 0.75]))]
+                                         if tipped.any() else None)}
     return rows, summary
 
 
@@ -77,10 +91,23 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=32)
     parser.add_argument("--seed", type=int, default=5)
     parser.add_argument("--summary", action="store_true", help="print the summary line only")
+    parser.add_argument("--skill-text", default=None, metavar="TEXT",
+                        help="every episode's z = this skill command's text latent, as in padl play")
+    parser.add_argument("--goal", action="append", default=[], metavar="KEY=VALUE",
+                        help="override the run's goal config (e.g. min_distance=3)")
+    parser.add_argument("--threads", type=int, default=0,
+                        help="simulator threads (0: one per core; 1 beside a training run)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     try:
-        rows, summary = strike_episodes(args.run, args.episodes, args.seed, args.clip)
+        latent = None
+        if args.skill_text is not None:
+            from padl.embedding.space import SkillSpace
+            latent = SkillSpace.load().encode_text([args.skill_text])[0]
+        rows, summary = strike_episodes(args.run, args.episodes, args.seed, args.clip, latent, args.goal,
+                                        args.threads)
+        if latent is not None:
+            summary["skill_text"] = args.skill_text
     except PadlError as exc:
         sys.exit(f"padl: error: {exc}")
     for row in [] if args.summary else rows:

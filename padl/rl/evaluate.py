@@ -17,6 +17,15 @@ from padl.rl.discriminator import skill_reward
 from padl.rl.trainer import SkillTrainer, make_env, train_config_from_saved
 
 
+def condition_on_latent(env, latent: torch.Tensor) -> None:
+    """Give every clip the z `latent` (D,) (e.g. a skill command's text latent, as `padl play`
+    conditions its policies) from the next reset on; the clips keep their starts and fall
+    thresholds."""
+    if latent.shape != (env.latent_dim,):
+        raise PadlError(f"latent of shape {tuple(latent.shape)}, the run's z has {env.latent_dim}")
+    env.clip_latents = latent.float().expand_as(env.clip_latents).clone()
+
+
 def open_trained_run(checkpoint: Path, num_envs: int, seed: int = 0, rsi_prob: float | None = None,
                      embedding: Path | None = None, dataset: Path | None = None, goal: list[str] | None = None,
                      threads: int = 0):
@@ -110,9 +119,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, embedding
         if clips:  # inside `with`: an unknown clip closes the simulator too
             env.library.sample_only(clips)
         if latent is not None:
-            if latent.shape != (env.latent_dim,):
-                raise PadlError(f"latent of shape {tuple(latent.shape)}, the run's z has {env.latent_dim}")
-            env.clip_latents = latent.float().expand_as(env.clip_latents).clone()
+            condition_on_latent(env, latent)
         if clips or latent is not None:
             trainer.obs = env.reset()
         done_returns, done_lengths, falls, successes = [], [], [], []
