@@ -241,7 +241,9 @@ def _cmd_train(args: argparse.Namespace) -> None:
         raise PadlError(f"{args.init}: not a policy run")
     if args.resume:
         saved, saved_tensors, _ = read_checkpoint(out)
-        if "train" in saved and "optimizer" not in saved_tensors:
+        if "train" not in saved:
+            raise PadlError(f"{out}: not a policy run")
+        if "optimizer" not in saved_tensors:
             raise PadlError(f"{out} holds no training state (a policy average or export); "
                             "it cannot be resumed, only used with --init")
         cfg = train_config_from_saved(saved["train"])

@@ -2,17 +2,20 @@
 
 Task policies trained on from a warm start swing from snapshot to snapshot (a
 strike run's 250k-sample snapshots ranged 0.09-0.75 in success at the same
-evaluation); the mean of the last few snapshots' policy weights acts better
-than the typical snapshot and is chosen without picking among them. All the
-inputs must come from one training lineage (the same network shapes; weights
-far apart in parameter space do not average into a working policy).
+evaluation); the mean of the last few snapshots' policy weights is chosen
+without picking among them and often, not always, acts better than the typical
+snapshot (docs/training.md, session 16). The inputs must be points of one
+training run (weights of separate runs do not average into a working policy):
+their training configs must be equal but for the sample total (`--resume` may
+raise it), and no two may hold the same number of samples.
 
 The averaged folder is a checkpoint folder (DESIGN.md) that `padl eval task`,
 `benchmarks/task_eval.py`, `padl train --init` and `padl.rl.export.export_policy`
 read: its policy is the mean of the inputs' policies; the value network,
 discriminator, both normalisers and the task weight are the newest input's
-(the observation normaliser moves by under 2 % of a feature's spread between
-snapshots 1M samples apart once a run is a few million samples old). It holds
+(measured on a strike run's snapshots 1M samples apart, 70M samples into its
+lineage: the observation normaliser's means moved by at most 1.7 % of a
+feature's spread, its spreads by at most 0.7 %). It holds
 no optimiser, random-number or simulator state, so it cannot be resumed.
 """
 
@@ -29,8 +32,9 @@ KEPT_FROM_NEWEST = ("value", "discriminator", "obs_norm", "disc_norm", "task_wei
 
 
 def average_state_dicts(states: list[dict[str, Tensor]]) -> dict[str, Tensor]:
-    """Element-wise mean of state dicts with the same keys and shapes (in float32, cast
-    back to each tensor's dtype)."""
+    """Element-wise mean of state dicts with the same keys and shapes: floating tensors
+    averaged in float64 and cast back to their dtype; others (integer counters, flags) taken
+    from the last state dict (the newest)."""
     if not states:
         raise PadlError("nothing to average")
     keys = list(states[0])
@@ -41,7 +45,8 @@ def average_state_dicts(states: list[dict[str, Tensor]]) -> dict[str, Tensor]:
             if s[k].shape != states[0][k].shape:
                 raise PadlError(f"the policies to average differ in the shape of {k}: "
                                 f"{tuple(states[0][k].shape)} vs {tuple(s[k].shape)}")
-    return {k: (sum(s[k].float() for s in states) / len(states)).to(states[0][k].dtype) for k in keys}
+    return {k: ((sum(s[k].double() for s in states) / len(states)).to(states[-1][k].dtype)
+                if states[-1][k].is_floating_point() else states[-1][k].clone()) for k in keys}
 
 
 def average_runs(runs: list[Path], out: Path) -> dict:
@@ -68,6 +73,13 @@ def average_runs(runs: list[Path], out: Path) -> dict:
     if len(tasks) > 1:
         raise PadlError(f"the runs are of different tasks: {', '.join(sorted(tasks))}")
     loaded.sort(key=lambda item: int(item[2]["samples"]))
+    first = _without_samples(loaded[0][1]["train"])
+    for r, c, _ in loaded[1:]:
+        if _without_samples(c["train"]) != first:
+            raise PadlError(f"{r} was trained under another config than {loaded[0][0]}: not points of one run")
+    counts = [int(t["samples"]) for _, _, t in loaded]
+    if len(set(counts)) < len(counts):
+        raise PadlError("two inputs hold the same number of samples (a run and its last snapshot?)")
     _, config, newest = loaded[-1]
     policy = average_state_dicts([t["policy"] for _, _, t in loaded])
     tensors = {"policy": policy, **{k: newest[k] for k in KEPT_FROM_NEWEST}}
@@ -75,4 +87,8 @@ def average_runs(runs: list[Path], out: Path) -> dict:
                "averaged_samples": [int(t["samples"]) for _, _, t in loaded], "samples": int(newest["samples"])}
     write_checkpoint(Path(out), config, tensors, summary)
     return summary
+
+
+def _without_samples(train: dict) -> dict:
+    return {k: v for k, v in train.items() if k != "samples"}
 

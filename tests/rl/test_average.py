@@ -18,6 +18,13 @@ def test_average_state_dicts_by_hand():
         average_state_dicts([a, {"w": a["w"]}])
     with pytest.raises(PadlError, match="shape of w"):
         average_state_dicts([a, {"w": torch.zeros(3), "b": a["b"]}])
+    with pytest.raises(PadlError, match="nothing"):
+        average_state_dicts([])
+    # integer counters are the newest's, not a truncated mean; float64 stays float64
+    counted = average_state_dicts([{"n": torch.tensor(3), "x": torch.tensor([0.1], dtype=torch.float64)},
+                                   {"n": torch.tensor(8), "x": torch.tensor([0.2], dtype=torch.float64)}])
+    assert counted["n"].item() == 8 and counted["x"].dtype == torch.float64
+    assert counted["x"].item() == pytest.approx(0.15, abs=1e-15)
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +42,7 @@ def snapshots(tmp_path_factory):
 
 
 def test_average_runs_means_the_policies_and_keeps_the_newest_rest(snapshots, tmp_path):
-    summary = average_runs([snapshots[2], snapshots[0], snapshots[1]], tmp_path / "avg")  # any order
+    summary = average_runs([snapshots[0], snapshots[2], snapshots[1]], tmp_path / "avg")  # any order
     assert summary["averaged_samples"] == [32, 64, 96] and summary["samples"] == 96 and summary["task"] == "strike"
     config, tensors, metrics = read_checkpoint(tmp_path / "avg")
     assert metrics == summary
@@ -48,6 +55,8 @@ def test_average_runs_means_the_policies_and_keeps_the_newest_rest(snapshots, tm
     assert not torch.equal(moved, ins[2]["policy"]["mean.0.weight"])  # the updates moved the weights
     for key in ("value", "discriminator", "obs_norm", "disc_norm"):
         assert all(torch.equal(tensors[key][k], ins[2][key][k]) for k in ins[2][key])
+    for key in ("task_weight", "samples", "iteration"):
+        assert tensors[key] == ins[2][key] and tensors[key] != ins[1][key]
     assert "optimizer" not in tensors and "torch_rng" not in tensors
 
 
@@ -72,6 +81,23 @@ def test_an_average_is_evaluated_and_warm_starts_but_is_not_resumed(snapshots, t
     err = capsys.readouterr().err.strip()
     assert err.startswith("padl: error: ") and "cannot be resumed" in err and "\n" not in err
     assert read_checkpoint(avg)[2]["samples"] == 96  # untouched
+    assert main(["train", "--task", "strike", "--out", str(tmp_path / "slim"), "--samples", "200", "--resume"]) == 2
+    assert "cannot be resumed" in capsys.readouterr().err
+    from padl.embedding.space import default_checkpoint_dir
+    assert main(["train", "--task", "skill", "--out", str(default_checkpoint_dir()), "--samples", "200",
+                 "--resume"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("padl: error: ") and "not a policy run" in err and "\n" not in err
+
+
+def _variant(src, out, edit):
+    """A copy of the checkpoint `src` at `out` with `edit(config, tensors)` applied."""
+    from padl.embedding.checkpoint import write_checkpoint
+
+    config, tensors, metrics = read_checkpoint(src)
+    edit(config, tensors)
+    write_checkpoint(out, config, tensors, metrics)
+    return out
 
 
 @pytest.mark.parametrize("case, message", [
@@ -80,6 +106,11 @@ def test_an_average_is_evaluated_and_warm_starts_but_is_not_resumed(snapshots, t
     ("exists", "already holds a checkpoint"),
     ("slim", "slim policy export"),
     ("tasks", "different tasks"),
+    ("embedding", "not a policy run"),
+    ("missing", "not a checkpoint"),
+    ("other_run", "another config"),
+    ("same_samples", "same number of samples"),
+    ("shapes", "shape of mean.0.weight"),
 ])
 def test_average_refuses_bad_input_in_one_line_and_writes_nothing(snapshots, tmp_path, capsys, case, message,
                                                                    policies_dir):
@@ -88,8 +119,19 @@ def test_average_refuses_bad_input_in_one_line_and_writes_nothing(snapshots, tmp
 
     out = tmp_path / "avg"
     export_policy(policies_dir / "strike", tmp_path / "slim")
+    from padl.embedding.space import default_checkpoint_dir
+
     runs = {"one": [snapshots[0]], "twice": [snapshots[0], snapshots[0]], "exists": snapshots[:2],
-            "slim": [snapshots[0], tmp_path / "slim"], "tasks": [snapshots[0], policies_dir / "facing"]}[case]
+            "slim": [snapshots[0], tmp_path / "slim"], "tasks": [snapshots[0], policies_dir / "facing"],
+            "embedding": [snapshots[0], default_checkpoint_dir()], "missing": [snapshots[0], tmp_path / "nope"]}.get(case)
+    if case == "other_run":  # another seed: another run, however alike its shapes
+        runs = [snapshots[0], _variant(snapshots[1], tmp_path / "v", lambda c, t: c["train"].update(seed=1))]
+    if case == "same_samples":
+        runs = [snapshots[1], _variant(snapshots[0], tmp_path / "v", lambda c, t: t.update(samples=t["samples"] * 2))]
+    if case == "shapes":
+        def widen(config, tensors):
+            tensors["policy"]["mean.0.weight"] = torch.zeros(3, 2)
+        runs = [snapshots[0], _variant(snapshots[1], tmp_path / "v", widen)]
     if case == "exists":
         average_runs(snapshots[1:], out)
         before = (out / "model.pt").read_bytes()
