@@ -91,4 +91,3 @@ def average_runs(runs: list[Path], out: Path) -> dict:
 
 def _without_samples(train: dict) -> dict:
     return {k: v for k, v in train.items() if k != "samples"}
-
