@@ -7,7 +7,10 @@ without picking among them and often, not always, acts better than the typical
 snapshot (docs/training.md, session 16). The inputs must be points of one
 training run (weights of separate runs do not average into a working policy):
 their training configs must be equal but for the sample total (`--resume` may
-raise it), and no two may hold the same number of samples.
+raise it; keys added to the config since are filled in as on resume), each
+older input's training history must be the start of each newer one's, and no
+two may hold the same number of samples. Averages and slim exports are refused
+as inputs (average the snapshots themselves).
 
 The averaged folder is a checkpoint folder (DESIGN.md) that `padl eval task`,
 `benchmarks/task_eval.py`, `padl train --init` and `padl.rl.export.export_policy`
@@ -25,6 +28,7 @@ from pathlib import Path
 
 from torch import Tensor
 
+from padl.config import config_to_dict
 from padl.embedding.checkpoint import read_checkpoint, write_checkpoint
 from padl.errors import PadlError
 
@@ -62,32 +66,55 @@ def average_runs(runs: list[Path], out: Path) -> dict:
         raise PadlError(f"{out} already holds a checkpoint")
     loaded = []
     for r in runs:
-        config, tensors, _ = read_checkpoint(r)
+        config, tensors, metrics = read_checkpoint(r)
         if "train" not in config or "policy" not in tensors:
             raise PadlError(f"{r}: not a policy run")
         missing = [k for k in KEPT_FROM_NEWEST if k not in tensors]
         if missing:
             raise PadlError(f"{r}: lacks {', '.join(missing)} (a slim policy export?); average the training runs")
-        loaded.append((r, config, tensors))
-    tasks = {c["train"]["task"] for _, c, _ in loaded}
+        if "optimizer" not in tensors:
+            raise PadlError(f"{r}: holds no training state (an average?); average the snapshots themselves")
+        loaded.append((r, config, tensors, metrics.get("history")))
+    tasks = {c["train"]["task"] for _, c, _, _ in loaded}
     if len(tasks) > 1:
         raise PadlError(f"the runs are of different tasks: {', '.join(sorted(tasks))}")
     loaded.sort(key=lambda item: int(item[2]["samples"]))
-    first = _without_samples(loaded[0][1]["train"])
-    for r, c, _ in loaded[1:]:
-        if _without_samples(c["train"]) != first:
-            raise PadlError(f"{r} was trained under another config than {loaded[0][0]}: not points of one run")
-    counts = [int(t["samples"]) for _, _, t in loaded]
+    counts = [int(t["samples"]) for _, _, t, _ in loaded]
     if len(set(counts)) < len(counts):
         raise PadlError("two inputs hold the same number of samples (a run and its last snapshot?)")
-    _, config, newest = loaded[-1]
-    policy = average_state_dicts([t["policy"] for _, _, t in loaded])
+    first = _run_config(loaded[0][1]["train"])
+    for (r_old, _, _, h_old), (r, c, _, h) in zip(loaded, loaded[1:]):
+        differ = _differences(first, _run_config(c["train"]))
+        if differ:
+            raise PadlError(f"{r} and {loaded[0][0]} differ in {', '.join(differ[:4])}: not points of one run")
+        if h_old is not None and h is not None and h[:len(h_old)] != h_old:
+            raise PadlError(f"{r}'s training history does not continue {r_old}'s: not points of one run")
+    _, config, newest, _ = loaded[-1]
+    policy = average_state_dicts([t["policy"] for _, _, t, _ in loaded])
     tensors = {"policy": policy, **{k: newest[k] for k in KEPT_FROM_NEWEST}}
-    summary = {"task": config["train"]["task"], "averaged_from": [str(r) for r, _, _ in loaded],
-               "averaged_samples": [int(t["samples"]) for _, _, t in loaded], "samples": int(newest["samples"])}
+    summary = {"task": config["train"]["task"], "averaged_from": [str(r) for r, _, _, _ in loaded],
+               "averaged_samples": counts, "samples": int(newest["samples"])}
     write_checkpoint(Path(out), config, tensors, summary)
     return summary
 
 
-def _without_samples(train: dict) -> dict:
-    return {k: v for k, v in train.items() if k != "samples"}
+def _run_config(train: dict) -> dict:
+    """The config a saved run trains under (keys it predates filled in as on resume),
+    without the sample total."""
+    from padl.rl.trainer import train_config_from_saved
+
+    cfg = config_to_dict(train_config_from_saved(train))
+    cfg.pop("samples", None)
+    return cfg
+
+
+def _differences(a: dict, b: dict, prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two nested dicts."""
+    out = []
+    for key in sorted(set(a) | set(b)):
+        x, y = a.get(key), b.get(key)
+        if isinstance(x, dict) and isinstance(y, dict):
+            out += _differences(x, y, f"{prefix}{key}.")
+        elif x != y:
+            out.append(f"{prefix}{key}")
+    return out

@@ -56,7 +56,8 @@ def test_average_runs_means_the_policies_and_keeps_the_newest_rest(snapshots, tm
     for key in ("value", "discriminator", "obs_norm", "disc_norm"):
         assert all(torch.equal(tensors[key][k], ins[2][key][k]) for k in ins[2][key])
     for key in ("task_weight", "samples", "iteration"):
-        assert tensors[key] == ins[2][key] and tensors[key] != ins[1][key]
+        assert tensors[key] == ins[2][key]
+    assert tensors["samples"] != ins[1]["samples"] and tensors["iteration"] != ins[1]["iteration"]
     assert "optimizer" not in tensors and "torch_rng" not in tensors
 
 
@@ -83,19 +84,37 @@ def test_an_average_is_evaluated_and_warm_starts_but_is_not_resumed(snapshots, t
     assert read_checkpoint(avg)[2]["samples"] == 96  # untouched
     assert main(["train", "--task", "strike", "--out", str(tmp_path / "slim"), "--samples", "200", "--resume"]) == 2
     assert "cannot be resumed" in capsys.readouterr().err
-    from padl.embedding.space import default_checkpoint_dir
-    assert main(["train", "--task", "skill", "--out", str(default_checkpoint_dir()), "--samples", "200",
-                 "--resume"]) == 2
+    from padl.embedding.checkpoint import write_checkpoint
+    write_checkpoint(tmp_path / "emb", {"model": {}}, {"clip_latents": torch.zeros(2, 3)}, {})
+    assert main(["train", "--task", "skill", "--out", str(tmp_path / "emb"), "--samples", "200", "--resume"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("padl: error: ") and "not a policy run" in err and "\n" not in err
+    assert main(["average", "--out", str(tmp_path / "avg2"), str(avg), str(snapshots[0])]) == 2
+    assert "average the snapshots themselves" in capsys.readouterr().err
+    assert not (tmp_path / "avg2").exists()
 
 
-def _variant(src, out, edit):
-    """A copy of the checkpoint `src` at `out` with `edit(config, tensors)` applied."""
+def test_a_resumed_runs_snapshots_average(snapshots, tmp_path):
+    """Snapshots written after `--resume` carry the raised sample total and every config key
+    added since the run began; they are still points of the one run."""
+    def resumed(config, tensors):
+        config["train"]["samples"] = 500
+    def older(config, tensors):
+        del config["train"]["env"]["latent_noise"]  # a key this run's first snapshots predate
+    runs = [_variant(snapshots[0], tmp_path / "a", older), snapshots[1], _variant(snapshots[2], tmp_path / "c", resumed)]
+    assert average_runs(runs, tmp_path / "avg")["averaged_samples"] == [32, 64, 96]
+
+
+def _variant(src, out, edit, edit_metrics=None):
+    """A copy of the checkpoint `src` at `out` with `edit(config, tensors)` and
+    `edit_metrics(metrics)` applied."""
     from padl.embedding.checkpoint import write_checkpoint
 
     config, tensors, metrics = read_checkpoint(src)
-    edit(config, tensors)
+    if edit is not None:
+        edit(config, tensors)
+    if edit_metrics is not None:
+        edit_metrics(metrics)
     write_checkpoint(out, config, tensors, metrics)
     return out
 
@@ -108,9 +127,10 @@ def _variant(src, out, edit):
     ("tasks", "different tasks"),
     ("embedding", "not a policy run"),
     ("missing", "not a checkpoint"),
-    ("other_run", "another config"),
+    ("other_run", "differ in seed"),
     ("same_samples", "same number of samples"),
     ("shapes", "shape of mean.0.weight"),
+    ("history", "does not continue"),
 ])
 def test_average_refuses_bad_input_in_one_line_and_writes_nothing(snapshots, tmp_path, capsys, case, message,
                                                                    policies_dir):
@@ -126,6 +146,8 @@ def test_average_refuses_bad_input_in_one_line_and_writes_nothing(snapshots, tmp
             "embedding": [snapshots[0], default_checkpoint_dir()], "missing": [snapshots[0], tmp_path / "nope"]}.get(case)
     if case == "other_run":  # another seed: another run, however alike its shapes
         runs = [snapshots[0], _variant(snapshots[1], tmp_path / "v", lambda c, t: c["train"].update(seed=1))]
+    if case == "history":  # the same config, another history: e.g. the same recipe warm-started elsewhere
+        runs = [snapshots[0], _variant(snapshots[1], tmp_path / "v", None, lambda m: m["history"][0].update(samples=-1))]
     if case == "same_samples":
         runs = [snapshots[1], _variant(snapshots[0], tmp_path / "v", lambda c, t: t.update(samples=t["samples"] * 2))]
     if case == "shapes":
