@@ -9,7 +9,9 @@ paired with the sample's z.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -71,6 +73,11 @@ class PPOConfig:
     # state (goal mirrored, z kept); a policy that turns the same way whatever its goal pays
     # for it. 0 = off (the paper's choice)
     mirror_weight: float = 0.0
+    # samples of each kind (policy, own clip, other clips) per discriminator step: the first
+    # disc_minibatch of the PPO minibatch (already shuffled), as AMP/ASE's amp_minibatch_size;
+    # 0 = the whole PPO minibatch (the paper's choice). The discriminator with its
+    # double-backward gradient penalty is ~60 % of the update's cost (docs/training.md, session 17)
+    disc_minibatch: int = 0
 
 
 @dataclass
@@ -91,6 +98,8 @@ class TrainConfig:
 class SkillTrainer:
     def __init__(self, env: SkillEnv, cfg: TrainConfig):
         self.env, self.cfg = env, cfg
+        if cfg.ppo.disc_minibatch < 0:
+            raise PadlError(f"ppo.disc_minibatch must be 0 (the whole minibatch) or positive, got {cfg.ppo.disc_minibatch}")
         torch.manual_seed(cfg.seed)
         obs, act, lat = env.obs_size, env.action_size, env.latent_dim
         self.obs_norm = RunningNormalizer(obs)
@@ -110,64 +119,77 @@ class SkillTrainer:
         self.last_track_weight = 0.0
         self.mirror = policy_observation_mirror(env) if cfg.ppo.mirror_weight > 0 else None
         self.mirror_dims = torch.tensor(joint_hinge_indices(LOWER_BODY_JOINTS), dtype=torch.long)
+        # torch threads for the update and the batch passes after a rollout (0: one per core)
+        self.update_threads = cfg.ppo.update_threads or os.cpu_count() or 1
         self.obs = env.reset()
         self.episode_len = torch.zeros(env.num_envs)
         self.finished_lengths: list[float] = []
 
     @torch.no_grad()
     def rollout(self) -> dict[str, Tensor]:
+        """`horizon` steps of every environment with the policy (torch on one thread: the
+        simulator's threads own the cores), then, with torch on `update_threads`, the value
+        passes, the discriminator's rewards and GAE over the whole batch. The observation
+        normaliser is fixed during the steps (the policy and values see the statistics of the
+        rollouts before this one, as rl_games/ASE, whose normaliser moves only while training)
+        and takes in this rollout's observations at its end."""
         env, h = self.env, self.cfg.ppo.horizon
         env.task.training_samples = self.samples  # the task's curriculum, if any
         buf: dict[str, list[Tensor]] = {k: [] for k in
-                                        ("obs", "actions", "logp", "values", "next_values", "s", "s2", "z", "clips", "done",
-                                         "task_reward", "track_reward", "fell", "unstable")
-                                        + (("raw_obs",) if self.mirror is not None else ())}
-        restarts = 0
-        for _ in range(h):
+                                        ("obs", "raw_obs", "next_raw_obs", "actions", "logp", "s", "s2", "z", "clips",
+                                         "done", "task_reward", "track_reward", "fell", "unstable")}
+        if self.obs_norm.count == 0:  # a fresh run: its first observations set the statistics
             self.obs_norm.update(self.obs)
-            x = self.obs_norm(self.obs)
-            dist = self.policy.distribution(x)
-            actions = dist.sample()
-            step = env.step(actions)
-            pre_reset_obs = step.pre_reset_obs
-            buf["obs"].append(x)
-            if self.mirror is not None:
+        restarts = 0
+        with torch_threads(1):
+            for _ in range(h):
+                x = self.obs_norm(self.obs)
+                dist = self.policy.distribution(x)
+                actions = dist.sample()
+                step = env.step(actions)
+                buf["obs"].append(x)
                 buf["raw_obs"].append(self.obs)
-            buf["actions"].append(actions)
-            buf["logp"].append(dist.log_prob(actions).sum(-1))
-            values = self.value(torch.cat((x, self.obs_norm(pre_reset_obs))))  # V(s) and V(s') in one pass
-            buf["values"].append(values[: len(x)])
-            buf["next_values"].append(values[len(x) :])
-            buf["s"].append(step.char_obs_prev)
-            buf["s2"].append(step.char_obs_next)
-            buf["z"].append(step.latents)
-            buf["clips"].append(step.clips)
-            buf["done"].append(step.terminated)  # truncations bootstrap from next_values
-            buf["task_reward"].append(step.task_reward)
-            buf["track_reward"].append(step.track_reward)
-            buf["fell"].append(step.fell)
-            buf["unstable"].append(step.unstable)
-            restarts += int(step.unstable.sum())
-            self.episode_len += 1
-            ended = step.terminated | step.truncated
-            self.finished_lengths = (self.finished_lengths + self.episode_len[ended].tolist())[-1000:]
-            self.episode_len[ended] = 0
-            self.obs = step.obs
-        out = {k: torch.stack(v) for k, v in buf.items()}
+                buf["next_raw_obs"].append(step.pre_reset_obs)
+                buf["actions"].append(actions)
+                buf["logp"].append(dist.log_prob(actions).sum(-1))
+                buf["s"].append(step.char_obs_prev)
+                buf["s2"].append(step.char_obs_next)
+                buf["z"].append(step.latents)
+                buf["clips"].append(step.clips)
+                buf["done"].append(step.terminated)  # truncations bootstrap from V(s')
+                buf["task_reward"].append(step.task_reward)
+                buf["track_reward"].append(step.track_reward)
+                buf["fell"].append(step.fell)
+                buf["unstable"].append(step.unstable)
+                restarts += int(step.unstable.sum())
+                self.episode_len += 1
+                ended = step.terminated | step.truncated
+                self.finished_lengths = (self.finished_lengths + self.episode_len[ended].tolist())[-1000:]
+                self.episode_len[ended] = 0
+                self.obs = step.obs
+        with torch_threads(self.update_threads):
+            return self._finish_rollout({k: torch.stack(v) for k, v in buf.items()}, restarts)
+
+    def _finish_rollout(self, out: dict[str, Tensor], restarts: int) -> dict[str, Tensor]:
+        """Values V(s) and V(s') in one pass (the normaliser's statistics of the steps), then
+        the normaliser update, skill rewards, the step rewards and GAE."""
+        h = self.cfg.ppo.horizon
         flat = lambda t: t.reshape(-1, *t.shape[2:])  # noqa: E731
+        x, raw = flat(out["obs"]), flat(out["raw_obs"])
+        values = self.value(torch.cat((x, self.obs_norm(flat(out["next_raw_obs"]))))).view(2, h, -1)
+        self.obs_norm.update(raw)
         s, s2, z = flat(out["s"]), flat(out["s2"]), flat(out["z"])
         self.disc_norm.update(s)
         r_skill = skill_reward(self.disc(self.disc_norm(s), self.disc_norm(s2), z)).view(h, -1)
         self.last_track_weight = self.track_weight()
         reward = step_reward(r_skill, out["task_reward"], self.task_weight, out["track_reward"], self.last_track_weight,
                              out["fell"], out["unstable"], self.cfg.ppo.alive_bonus)
-        adv, ret = compute_gae(reward, out["values"], out["done"].float(), out["next_values"],
-                               self.cfg.ppo.gamma, self.cfg.ppo.lam)
-        self.samples += h * env.num_envs
-        return {"obs": flat(out["obs"]), "actions": flat(out["actions"]), "logp": flat(out["logp"]),
+        adv, ret = compute_gae(reward, values[0], out["done"].float(), values[1], self.cfg.ppo.gamma, self.cfg.ppo.lam)
+        self.samples += x.shape[0]
+        return {"obs": x, "actions": flat(out["actions"]), "logp": flat(out["logp"]),
                 "adv": flat(adv), "ret": flat(ret), "s": s, "s2": s2, "z": z, "clips": flat(out["clips"]),
                 "reward": r_skill, "task_reward": out["task_reward"], "track_reward": out["track_reward"],
-                "physics_restarts": restarts, **({"raw_obs": flat(out["raw_obs"])} if "raw_obs" in out else {})}
+                "physics_restarts": restarts, **({"raw_obs": raw} if self.mirror is not None else {})}
 
     def pretrain_reference_actions(self) -> dict[str, float]:
         """Fit the policy mean to the clips' reference actions (`padl.rl.pretrain`)."""
@@ -215,7 +237,8 @@ class SkillTrainer:
                 torch.nn.utils.clip_grad_norm_(list(self.policy.parameters()) + list(self.value.parameters()), p.grad_clip)
                 self.optimizer.step()
                 # discriminator: real = the sample's own clip; other = a different clip with the same z
-                clips, z = batch["clips"][idx], batch["z"][idx]
+                didx = idx[: p.disc_minibatch] if p.disc_minibatch > 0 else idx
+                clips, z = batch["clips"][didx], batch["z"][didx]
                 real_s, real_s2 = lib.sample_demo_transitions(clips, dt, self.env.generator)
                 if lib.num_clips > 1:
                     oth_s, oth_s2 = lib.sample_demo_transitions(lib.other_clips(clips, self.env.generator), dt,
@@ -227,7 +250,7 @@ class SkillTrainer:
                 rs2 = self.disc_norm(real_s2).requires_grad_(True)
                 loss = discriminator_loss(
                     self.disc(rs, rs2, z),
-                    self.disc(self.disc_norm(batch["s"][idx]), self.disc_norm(batch["s2"][idx]), z),
+                    self.disc(self.disc_norm(batch["s"][didx]), self.disc_norm(batch["s2"][didx]), z),
                     other_logits, (rs, rs2), p.w_d, p.w_gp,
                 )
                 self.disc_optimizer.zero_grad(set_to_none=True)
@@ -382,6 +405,17 @@ def preset_config(preset: str, **kwargs) -> TrainConfig:
     return TrainConfig(network=NetworkConfig(preset=preset), env=env, ppo=ppo, **kwargs)
 
 
+@contextlib.contextmanager
+def torch_threads(n: int):
+    """torch's intra-op threads set to `n` inside the block, restored after it."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
 def crossed_snapshot(samples: int, batch: int, every: int) -> bool:
     """Whether the batch that brought the run to `samples` crossed a multiple of `every` (> 0)."""
     return every > 0 and samples // every > (samples - batch) // every
@@ -468,15 +502,10 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
     first = trainer.samples
     writer = SummaryWriter(log_dir=str(out / "tensorboard"), purge_step=first or None)
     bar = tqdm(total=cfg.samples, initial=first, unit="sample", desc=f"train {cfg.task}", disable=not progress)
-    import os
-
-    update_threads = cfg.ppo.update_threads or os.cpu_count() or 1
     while trainer.samples < cfg.samples:
-        # the simulator's threads own the cores during rollouts; the networks get them during updates
-        torch.set_num_threads(1)
-        batch = trainer.rollout()
-        torch.set_num_threads(update_threads)
-        stats = trainer.update(batch)
+        batch = trainer.rollout()  # torch on one thread while the simulator steps (see rollout)
+        with torch_threads(trainer.update_threads):
+            stats = trainer.update(batch)
         lengths = trainer.finished_lengths[-200:]
         row = {"samples": trainer.samples, "skill_reward": round(batch["reward"].mean().item(), 4),
                "task_reward": round(batch["task_reward"].mean().item(), 4), "task_weight": round(trainer.task_weight, 4),

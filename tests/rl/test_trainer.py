@@ -646,3 +646,69 @@ def test_a_warm_start_between_unrelated_goals_of_one_size_starts_them_fresh(tmp_
         assert not w[:, char:char + 2].any() and torch.equal(w[:, char + 2:], src_w[:, char + 2:])
         mean = trainer.obs[:, char:char + 2].double().mean(0)  # this run's first blocks, not the directions'
         torch.testing.assert_close(trainer.obs_norm.mean[char:char + 2], mean.to(trainer.obs_norm.mean.dtype))
+
+
+def _small_trainer(sim, cfg):
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    env = SkillEnv(sim, MotionLibrary(load_dataset()), latents, cfg.env, torch.Generator().manual_seed(0))
+    return SkillTrainer(env, cfg)
+
+
+def test_the_normaliser_is_fixed_during_a_rollout_and_takes_in_its_observations_after_it():
+    cfg = TrainConfig(num_envs=4, ppo=PPOConfig(horizon=8, mirror_weight=1.0), network=NetworkConfig(discriminator_hidden=(32,)))
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        trainer = _small_trainer(sim, cfg)
+        trainer.obs_norm.update(trainer.obs + 1.0)  # some statistics other than the first observations'
+        before = {k: v.clone() for k, v in trainer.obs_norm.state_dict().items()}
+        torch.set_num_threads(2)
+        batch = trainer.rollout()
+        assert torch.get_num_threads() == 2  # the rollout's own thread settings do not leak out
+        raw = batch["raw_obs"]
+        fixed = type(trainer.obs_norm)(raw.shape[1])
+        fixed.load_state_dict(before)
+        assert torch.allclose(batch["obs"], fixed(raw))  # every step normalised with the statistics before it
+        fixed.update(raw)  # then all 32 observations folded in at once
+        after = trainer.obs_norm.state_dict()
+        assert after["count"].item() == before["count"].item() + 32
+        assert all(torch.allclose(after[k], fixed.state_dict()[k]) for k in ("mean", "var"))
+        assert not torch.allclose(trainer.obs_norm(raw), batch["obs"])  # (the statistics did move)
+
+
+def test_a_fresh_runs_first_rollout_is_normalised_with_its_first_observations():
+    cfg = TrainConfig(num_envs=4, ppo=PPOConfig(horizon=4), network=NetworkConfig(discriminator_hidden=(32,)))
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        trainer = _small_trainer(sim, cfg)
+        first = trainer.obs.clone()
+        batch = trainer.rollout()
+    var, mean = torch.var_mean(first.double(), dim=0, unbiased=False)
+    by_hand = ((first.double() - mean) / torch.sqrt(var + trainer.obs_norm.eps)).clamp(-5, 5).float()
+    assert torch.allclose(batch["obs"][:4], by_hand, atol=1e-5)
+    assert trainer.obs_norm.count.item() == 4 + 16
+
+
+@pytest.mark.parametrize("disc_minibatch, expected", [(0, 16), (5, 5), (64, 16)])
+def test_the_discriminator_steps_on_the_first_disc_minibatch_samples_of_each_minibatch(disc_minibatch, expected):
+    cfg = TrainConfig(num_envs=4, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2, disc_minibatch=disc_minibatch),
+                      network=NetworkConfig(discriminator_hidden=(32,)))
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        trainer = _small_trainer(sim, cfg)
+        batch = trainer.rollout()
+        seen = []  # the z of each discriminator call
+        hook = trainer.disc.register_forward_hook(lambda m, args, out: seen.append(args[2]))
+        torch.manual_seed(3)
+        order = torch.randperm(32).chunk(2)  # the update's minibatches (its first draw from torch's stream)
+        torch.manual_seed(3)
+        stats = trainer.update(batch)
+        hook.remove()
+    # per minibatch three calls (other clips, own clip, policy), each on its first `expected` samples
+    assert [len(z) for z in seen] == [expected] * 6 and torch.isfinite(torch.tensor(stats["disc_loss"]))
+    for i, idx in enumerate(order):
+        assert all(torch.equal(z, batch["z"][idx[:expected]]) for z in seen[3 * i : 3 * i + 3])
+
+
+def test_a_negative_disc_minibatch_is_refused():
+    from padl.errors import PadlError
+
+    cfg = TrainConfig(num_envs=4, ppo=PPOConfig(disc_minibatch=-1), network=NetworkConfig(discriminator_hidden=(32,)))
+    with make_simulator(SimConfig(num_envs=4)) as sim, pytest.raises(PadlError, match="disc_minibatch"):
+        _small_trainer(sim, cfg)
