@@ -139,3 +139,6 @@ def test_train_refuses_bad_runs(tmp_path):
     res = _run("train", "--task", "skill", "--out", str(tmp_path / "run"), "--set", "snapshot_samples=-5")
     assert res.returncode == 2 and "snapshot_samples must be >= 0" in res.stderr and not (tmp_path / "run").exists()
     assert res.stderr.startswith("padl: error: ") and len(res.stderr.strip().splitlines()) == 1
+    res = _run("train", "--task", "skill", "--out", str(tmp_path / "run"), "--num-envs", "2", "--set", "ppo.disc_minibatch=-1")
+    assert res.returncode == 2 and "ppo.disc_minibatch must be 0" in res.stderr and not (tmp_path / "run").exists()
+    assert len(res.stderr.strip().splitlines()) == 1

@@ -389,6 +389,7 @@ def train_config_from_saved(saved: dict) -> TrainConfig:
     saved["env"] = env
     ppo = dict(saved.get("ppo", {}))
     ppo.setdefault("bf16", False)  # runs saved before the precision switch were float32 throughout
+    ppo.setdefault("disc_minibatch", 0)  # and before session 17 the discriminator took whole minibatches
     saved["ppo"] = ppo
     return config_from_dict(TrainConfig, saved)
 

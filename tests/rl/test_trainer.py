@@ -353,6 +353,11 @@ def test_runs_saved_before_the_switches_load_with_the_rules_they_were_trained_un
     assert old.task == "facing" and old.env == paper_env_config()
     new = train_config_from_saved(config_to_dict(TrainConfig()))
     assert new.env == SkillEnvConfig()
+    # runs saved before ppo.disc_minibatch gave the discriminator whole minibatches
+    saved = config_to_dict(TrainConfig(ppo=PPOConfig(disc_minibatch=128)))
+    assert train_config_from_saved(saved).ppo.disc_minibatch == 128
+    del saved["ppo"]["disc_minibatch"]
+    assert train_config_from_saved(saved).ppo.disc_minibatch == 0
 
 
 def test_init_refuses_a_source_with_another_action_offset(tmp_path, capsys):
