@@ -29,7 +29,7 @@ from padl.env.skill_env import SkillEnv
 from padl.motion.dataset import load_dataset
 from padl.motion.library import MotionLibrary
 from padl.rl.networks import PRESETS
-from padl.rl.trainer import SkillTrainer, TrainConfig
+from padl.rl.trainer import SkillTrainer, TrainConfig, torch_threads
 from padl.sim import SimConfig, make_simulator
 
 
@@ -52,13 +52,12 @@ def main() -> None:
             trainer = SkillTrainer(env, cfg)
             rollouts, updates = [], []  # (wall s, CPU s) per repeat
             for _ in range(args.repeats):
-                torch.set_num_threads(1)
                 t0, c0 = time.perf_counter(), time.process_time()
-                batch = trainer.rollout()
+                batch = trainer.rollout()  # sets torch's threads for its steps and its batch passes itself
                 rollouts.append((time.perf_counter() - t0, time.process_time() - c0))
-                torch.set_num_threads(os.cpu_count() or 1)
                 t0, c0 = time.perf_counter(), time.process_time()
-                trainer.update(batch)
+                with torch_threads(trainer.update_threads):  # as train_skill runs the update
+                    trainer.update(batch)
                 updates.append((time.perf_counter() - t0, time.process_time() - c0))
         n = batch["obs"].shape[0]
         (upd, upd_cpu), (roll, roll_cpu) = min(updates), min(rollouts)

@@ -526,7 +526,6 @@ def train_skill(env: SkillEnv, cfg: TrainConfig, out: Path, progress: bool = Tru
         if time.perf_counter() - last_save > 300:
             trainer.save(out, {"history": history, **extra})
             last_save = time.perf_counter()
-    torch.set_num_threads(1)
     bar.close()
     writer.close()
     wall = time.perf_counter() - start
