@@ -18,12 +18,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import torch
 
-from padl.errors import PadlError
+from padl.errors import PadlError, exit_with_error
 from padl.rl.evaluate import follow_clips, open_trained_run
 
 
@@ -79,7 +78,7 @@ def main() -> None:
             print(json.dumps(clip_starts(run, args.clip, args.seconds, args.num_envs, args.seed, False,
                                          args.standing)))
     except PadlError as exc:  # e.g. a clip the library does not have, a run that is not a policy run
-        sys.exit(f"padl: error: {exc}")
+        exit_with_error(exc)
 
 
 if __name__ == "__main__":

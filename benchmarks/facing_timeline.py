@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import torch
 
-from padl.errors import PadlError
+from padl.errors import PadlError, exit_with_error
 from padl.rl.evaluate import follow_clips, open_trained_run
 
 
@@ -63,7 +62,7 @@ def main() -> None:
         for run in args.runs:
             print(json.dumps(facing_timeline(run, args.distance, args.episodes, args.seed, args.clip)), flush=True)
     except PadlError as exc:
-        sys.exit(f"padl: error: {exc}")
+        exit_with_error(exc)
 
 
 if __name__ == "__main__":

@@ -18,13 +18,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import torch
 
 from padl.character.rotations import heading_angle
-from padl.errors import PadlError
+from padl.errors import PadlError, exit_with_error
 from padl.rl.evaluate import open_trained_run
 
 
@@ -78,7 +77,7 @@ def main() -> None:
         for run in args.runs:
             print(json.dumps(facing_turn(run, args.step_deg, args.seconds, args.clip)), flush=True)
     except PadlError as exc:
-        sys.exit(f"padl: error: {exc}")
+        exit_with_error(exc)
 
 
 if __name__ == "__main__":

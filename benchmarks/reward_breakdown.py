@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import torch
 
 from padl.character.rotations import heading_angle, wrap_angle
 from padl.embedding.checkpoint import read_checkpoint
-from padl.errors import PadlError
+from padl.errors import PadlError, exit_with_error
 from padl.rl.discriminator import skill_reward
 from padl.rl.evaluate import open_trained_run
 
@@ -73,7 +72,7 @@ def main() -> None:
     try:
         print(json.dumps(breakdown(args.run, args.policy_from, args.dataset, args.steps, args.num_envs, args.seed)))
     except PadlError as e:
-        sys.exit(f"padl: error: {e}")
+        exit_with_error(e)
 
 
 if __name__ == "__main__":

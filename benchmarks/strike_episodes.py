@@ -7,12 +7,14 @@ whether and when the block tipped, whether the character fell.
 Standing starts (as in `padl play`), blocks 2-8 m in any direction, the policy's mean
 action, one 10 s episode per environment (an environment is not restarted after its
 episode ends). Prints one JSON line per episode (start and closest distance in m, the
-time of the closest approach and of the tip in s, the lowest u* . up, fell) and a
+time of the closest approach and of the tip in s, the lowest u* . up, fell, the block's
+start bearing: its angle from the character's facing, 0-180 degrees) and a
 summary line: the share tipped, the share that came within 0.8 m, the share that came
 within 0.8 m of a block still standing at the end, the mean time of the closest
 approach (session 13: the shipped strike policy reached its blocks late, mostly after
 8 s, blocks 2 m away included). `--summary` prints the summary only. The summary also
-gives the quartiles of the tip times of the tipped episodes (session 16).
+gives the quartiles of the tip times of the tipped episodes (session 16) and the share
+tipped by start bearing: ahead (< 60 degrees), beside (60-120), behind (>= 120) (session 18).
 
 `--skill-text` conditions every episode on one skill command's text latent, and
 `--goal` overrides the run's goal config, as in `task_eval.py`: `padl play`'s demo
@@ -24,16 +26,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import torch
 
 from padl.env.tasks.rewards import compute_block_up
-from padl.errors import PadlError
+from padl.errors import PadlError, exit_with_error
 from padl.rl.evaluate import condition_on_latent, open_trained_run
 
 NEAR_M = 0.8
+BEARING_BINS = (("ahead", 0.0, 60.0), ("beside", 60.0, 120.0), ("behind", 120.0, 180.1))
 
 
 @torch.no_grad()
@@ -52,6 +54,7 @@ def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None
         dt, n = sim.control_dt, episodes
         running = torch.ones(n, dtype=torch.bool)
         start = closest = env.task.distance(sim.get_state())
+        bearing = env.task.bearing_deg(sim.get_state())
         t_closest, t_tip = torch.zeros(n), torch.full((n,), float("nan"))
         lowest_up, fell = torch.ones(n), torch.zeros(n, dtype=torch.bool)
         for k in range(env.max_steps):
@@ -68,7 +71,8 @@ def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None
             if not running.any():
                 break
     tipped = ~t_tip.isnan()
-    rows = [{"start_m": round(float(start[i]), 2), "closest_m": round(float(closest[i]), 2),
+    rows = [{"start_m": round(float(start[i]), 2), "start_bearing_deg": round(float(bearing[i]), 1),
+             "closest_m": round(float(closest[i]), 2),
              "closest_at_s": round(float(t_closest[i]), 2), "tipped": bool(tipped[i]),
              "tipped_at_s": None if not tipped[i] else round(float(t_tip[i]), 2),
              "lowest_up": round(float(lowest_up[i]), 3), "fell": bool(fell[i])} for i in range(n)]
@@ -80,8 +84,20 @@ def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None
                "mean_closest_at_s": round(float(t_closest.mean()), 2),
                "tipped_at_s_quartiles": ([round(float(q), 2) for q in
                                           torch.quantile(t_tip[tipped], torch.tensor([0.25, 0.5, 0.75]))]
-                                         if tipped.any() else None)}
+                                         if tipped.any() else None),
+               "tipped_by_bearing": tipped_by_bearing(bearing, tipped)}
     return rows, summary
+
+
+def tipped_by_bearing(bearing_deg: torch.Tensor, tipped: torch.Tensor) -> dict[str, dict]:
+    """The share tipped among the episodes whose block started ahead (bearing < 60 degrees),
+    beside (60-120) or behind (>= 120): {bin: {"episodes": n, "tipped": share or None}}."""
+    out = {}
+    for name, lo, hi in BEARING_BINS:
+        inside = (bearing_deg >= lo) & (bearing_deg < hi)
+        n = int(inside.sum())
+        out[name] = {"episodes": n, "tipped": round(float(tipped[inside].float().mean()), 4) if n else None}
+    return out
 
 
 def main() -> None:
@@ -109,7 +125,7 @@ def main() -> None:
         if latent is not None:
             summary["skill_text"] = args.skill_text
     except PadlError as exc:
-        sys.exit(f"padl: error: {exc}")
+        exit_with_error(exc)
     for row in [] if args.summary else rows:
         print(json.dumps(row))
     print(json.dumps(summary), flush=True)

@@ -22,12 +22,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import torch
 
-from padl.errors import PadlError
+from padl.errors import PadlError, exit_with_error
 from padl.motion.dataset import load_dataset
 from padl.rl.evaluate import evaluate_task
 
@@ -66,7 +65,7 @@ def main() -> None:
                               **({"skill_text": args.skill_text} if latent is not None else {}))
                 print(json.dumps(result), flush=True)
     except PadlError as exc:
-        sys.exit(f"padl: error: {exc}")
+        exit_with_error(exc)
 
 
 if __name__ == "__main__":

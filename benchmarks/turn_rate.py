@@ -21,13 +21,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import torch
 
 from padl.character.rotations import heading_angle, wrap_angle
-from padl.errors import PadlError
+from padl.errors import PadlError, exit_with_error
 from padl.rl.evaluate import follow_clips, open_trained_run
 
 
@@ -75,7 +74,7 @@ def main() -> None:
         for run in args.runs:
             print(json.dumps(turn_rate(run, args.clip, args.seconds, args.num_envs, args.seed, args.blind)), flush=True)
     except PadlError as e:
-        sys.exit(f"padl: error: {e}")
+        exit_with_error(e)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,15 @@
 """The one exception type for user mistakes; the CLI prints it as `padl: error: ...`."""
 
+from typing import NoReturn
+
 
 class PadlError(Exception):
     """A user-facing error: bad input, bad flag, unreadable file."""
+
+
+def exit_with_error(exc: Exception) -> NoReturn:
+    """For scripts (benchmarks): print `padl: error: ...` on stderr and exit with status 2, as the CLI does."""
+    import sys
+
+    print(f"padl: error: {exc}", file=sys.stderr)
+    raise SystemExit(2)

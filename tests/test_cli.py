@@ -142,3 +142,12 @@ def test_train_refuses_bad_runs(tmp_path):
     res = _run("train", "--task", "skill", "--out", str(tmp_path / "run"), "--num-envs", "2", "--set", "ppo.disc_minibatch=-1")
     assert res.returncode == 2 and "ppo.disc_minibatch must be 0" in res.stderr and not (tmp_path / "run").exists()
     assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_benchmark_scripts_refuse_bad_input_as_the_cli_does(tmp_path):
+    """One `padl: error:` line on stderr and exit status 2, nothing on stdout."""
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "task_eval.py"
+    proc = subprocess.run([sys.executable, str(script), str(tmp_path / "missing")], capture_output=True, text=True)
+    assert proc.returncode == 2 and proc.stdout == ""
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("padl: error: ") and "missing" in lines[0]

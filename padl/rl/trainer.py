@@ -138,7 +138,8 @@ class SkillTrainer:
         buf: dict[str, list[Tensor]] = {k: [] for k in
                                         ("obs", "raw_obs", "next_raw_obs", "actions", "logp", "s", "s2", "z", "clips",
                                          "done", "task_reward", "track_reward", "fell", "unstable")}
-        if self.obs_norm.count == 0:  # a fresh run: its first observations set the statistics
+        seeded = bool(self.obs_norm.count == 0)
+        if seeded:  # a fresh run: its first observations set the statistics (and are not folded in again)
             self.obs_norm.update(self.obs)
         restarts = 0
         with torch_threads(1):
@@ -168,16 +169,17 @@ class SkillTrainer:
                 self.episode_len[ended] = 0
                 self.obs = step.obs
         with torch_threads(self.update_threads):
-            return self._finish_rollout({k: torch.stack(v) for k, v in buf.items()}, restarts)
+            return self._finish_rollout({k: torch.stack(v) for k, v in buf.items()}, restarts, seeded)
 
-    def _finish_rollout(self, out: dict[str, Tensor], restarts: int) -> dict[str, Tensor]:
+    def _finish_rollout(self, out: dict[str, Tensor], restarts: int, seeded: bool = False) -> dict[str, Tensor]:
         """Values V(s) and V(s') in one pass (the normaliser's statistics of the steps), then
-        the normaliser update, skill rewards, the step rewards and GAE."""
+        the normaliser update, skill rewards, the step rewards and GAE. `seeded`: the
+        normaliser already holds the first step's observations (a fresh run's first rollout)."""
         h = self.cfg.ppo.horizon
         flat = lambda t: t.reshape(-1, *t.shape[2:])  # noqa: E731
         x, raw = flat(out["obs"]), flat(out["raw_obs"])
         values = self.value(torch.cat((x, self.obs_norm(flat(out["next_raw_obs"]))))).view(2, h, -1)
-        self.obs_norm.update(raw)
+        self.obs_norm.update(raw[self.env.num_envs:] if seeded else raw)
         s, s2, z = flat(out["s"]), flat(out["s2"]), flat(out["z"])
         self.disc_norm.update(s)
         r_skill = skill_reward(self.disc(self.disc_norm(s), self.disc_norm(s2), z)).view(h, -1)

@@ -187,3 +187,14 @@ def test_facing_without_points_draws_what_it_always_drew():
     assert torch.equal(a.target, b.target) and not a.is_point.any() and b.is_point.all()
     with pytest.raises(PadlError, match="facing_point_prob"):
         TaskConfig(facing_point_prob=1.5)
+
+
+def test_block_bearing_is_the_angle_between_facing_and_the_direction_to_the_block():
+    from dataclasses import replace
+
+    yaw = torch.tensor([0.0, 0.0, 0.0, math.pi / 2])
+    state = _standing_state(torch.zeros(4, 2), yaw)
+    blocks = torch.tensor([[1.0, 1.0, 0.5], [0.0, 2.0, 0.5], [-3.0, 0.0, 0.5], [0.0, -1.0, 0.5]])
+    state = replace(state, object_pos=blocks[:, None])
+    task = StrikeTask(4)
+    torch.testing.assert_close(task.bearing_deg(state), torch.tensor([45.0, 90.0, 180.0, 180.0]))

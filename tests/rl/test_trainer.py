@@ -680,7 +680,8 @@ def test_the_normaliser_is_fixed_during_a_rollout_and_takes_in_its_observations_
 
 
 def test_a_fresh_runs_first_rollout_is_normalised_with_its_first_observations():
-    cfg = TrainConfig(num_envs=4, ppo=PPOConfig(horizon=4), network=NetworkConfig(discriminator_hidden=(32,)))
+    # (mirror_weight only makes the batch carry its raw observations)
+    cfg = TrainConfig(num_envs=4, ppo=PPOConfig(horizon=4, mirror_weight=1.0), network=NetworkConfig(discriminator_hidden=(32,)))
     with make_simulator(SimConfig(num_envs=4)) as sim:
         trainer = _small_trainer(sim, cfg)
         first = trainer.obs.clone()
@@ -688,7 +689,11 @@ def test_a_fresh_runs_first_rollout_is_normalised_with_its_first_observations():
     var, mean = torch.var_mean(first.double(), dim=0, unbiased=False)
     by_hand = ((first.double() - mean) / torch.sqrt(var + trainer.obs_norm.eps)).clamp(-5, 5).float()
     assert torch.allclose(batch["obs"][:4], by_hand, atol=1e-5)
-    assert trainer.obs_norm.count.item() == 4 + 16
+    # then the rest of the rollout is folded in: each of its 16 observations counted once
+    assert trainer.obs_norm.count.item() == 16
+    all_var, all_mean = torch.var_mean(batch["raw_obs"].double(), dim=0, unbiased=False)
+    torch.testing.assert_close(trainer.obs_norm.mean.double(), all_mean)
+    torch.testing.assert_close(trainer.obs_norm.var.double(), all_var)
 
 
 @pytest.mark.parametrize("disc_minibatch, expected", [(0, 16), (5, 5), (64, 16)])

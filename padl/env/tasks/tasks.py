@@ -237,6 +237,11 @@ class _BlockTask(SkillTask):
         """(N,) horizontal distance from the pelvis to the block (m)."""
         return (state.object_pos[:, 0, :2] - state.root_pos[:, :2]).norm(dim=-1)
 
+    def bearing_deg(self, state) -> Tensor:
+        """(N,) angle in degrees (0-180) between the character's facing and the direction to the block."""
+        cos = compute_facing_toward(_facing(state), state.root_pos[:, :2], state.object_pos[:, 0, :2])
+        return torch.rad2deg(torch.acos(cos.clamp(-1.0, 1.0)))
+
 
 class LocationTask(_BlockTask):
     """Go to the target block. Goal: its position relative to the pelvis (heading frame, 2-D)."""
