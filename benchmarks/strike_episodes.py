@@ -2,7 +2,7 @@
 whether and when the block tipped, whether the character fell.
 
     python benchmarks/strike_episodes.py RUN_DIR [--clip walk ...] [--episodes 32] [--seed 5] [--summary]
-                                         [--skill-text TEXT] [--goal KEY=VALUE ...] [--threads 0]
+                                         [--skill-text TEXT] [--goal KEY=VALUE ...] [--threads 0] [--timeline]
 
 Standing starts (as in `padl play`), blocks 2-8 m in any direction, the policy's mean
 action, one 10 s episode per environment (an environment is not restarted after its
@@ -15,6 +15,9 @@ approach (session 13: the shipped strike policy reached its blocks late, mostly 
 8 s, blocks 2 m away included). `--summary` prints the summary only. The summary also
 gives the quartiles of the tip times of the tipped episodes (session 16) and the share
 tipped by start bearing: ahead (< 60 degrees), beside (60-120), behind (>= 120) (session 18).
+`--timeline` adds, for every whole second, the medians over the episodes still approaching
+(running, block standing) of the distance to the block, ground speed, speed toward the
+block and the block's bearing.
 
 `--skill-text` conditions every episode on one skill command's text latent, and
 `--goal` overrides the run's goal config, as in `task_eval.py`: `padl play`'s demo
@@ -30,7 +33,7 @@ from pathlib import Path
 
 import torch
 
-from padl.env.tasks.rewards import compute_block_up
+from padl.env.tasks.rewards import compute_block_up, compute_facing_toward
 from padl.errors import PadlError, exit_with_error
 from padl.rl.evaluate import condition_on_latent, open_trained_run
 
@@ -41,7 +44,7 @@ BEARING_BINS = (("ahead", 0.0, 60.0), ("beside", 60.0, 120.0), ("behind", 120.0,
 @torch.no_grad()
 def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None,
                     latent: torch.Tensor | None = None, goal: list[str] | None = None,
-                    threads: int = 0) -> tuple[list[dict], dict]:
+                    threads: int = 0, timeline: bool = False) -> tuple[list[dict], dict]:
     sim, env, trainer = open_trained_run(run, episodes, seed=seed, rsi_prob=0.0, goal=goal, threads=threads)
     with sim:
         if trainer.cfg.task != "strike":
@@ -57,6 +60,7 @@ def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None
         bearing = env.task.bearing_deg(sim.get_state())
         t_closest, t_tip = torch.zeros(n), torch.full((n,), float("nan"))
         lowest_up, fell = torch.ones(n), torch.zeros(n, dtype=torch.bool)
+        seconds, per_second = round(1.0 / dt), []
         for k in range(env.max_steps):
             step = env.step(trainer.policy.distribution(trainer.obs_norm(obs)).mean)
             t = (k + 1) * dt
@@ -66,6 +70,8 @@ def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None
             lowest_up = torch.where(running, torch.minimum(lowest_up, compute_block_up(step.state.object_quat[:, 0])), lowest_up)
             t_tip = torch.where(running & step.success & t_tip.isnan(), t, t_tip)
             fell |= running & (step.fell | step.unstable)
+            if timeline and (k + 1) % seconds == 0:  # the episodes this step was part of
+                per_second.append(approach_medians(step.state, env.task, running & t_tip.isnan(), round(t, 2)))
             running &= ~(step.terminated | step.truncated)
             obs = step.obs
             if not running.any():
@@ -86,7 +92,22 @@ def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None
                                           torch.quantile(t_tip[tipped], torch.tensor([0.25, 0.5, 0.75]))]
                                          if tipped.any() else None),
                "tipped_by_bearing": tipped_by_bearing(bearing, tipped)}
+    if timeline:
+        summary["timeline"] = per_second
     return rows, summary
+
+
+def approach_medians(state, task, approaching: torch.Tensor, t: float) -> dict:
+    """Medians over the `approaching` episodes (still running, block still standing) at time t:
+    distance to the block, ground speed, speed toward the block, the block's bearing."""
+    n = int(approaching.sum())
+    if n == 0:
+        return {"t": t, "approaching": 0}
+    v = state.root_lin_vel[:, :2]
+    toward = compute_facing_toward(v, state.root_pos[:, :2], state.object_pos[:, 0, :2])  # v . unit direction
+    med = lambda x: round(float(x[approaching].median()), 2)  # noqa: E731
+    return {"t": t, "approaching": n, "distance_m": med(task.distance(state)), "speed_mps": med(v.norm(dim=-1)),
+            "toward_mps": med(toward), "bearing_deg": med(task.bearing_deg(state))}
 
 
 def tipped_by_bearing(bearing_deg: torch.Tensor, tipped: torch.Tensor) -> dict[str, dict]:
@@ -111,6 +132,8 @@ def main() -> None:
                         help="every episode's z = this skill command's text latent, as in padl play")
     parser.add_argument("--goal", action="append", default=[], metavar="KEY=VALUE",
                         help="override the run's goal config (e.g. min_distance=3)")
+    parser.add_argument("--timeline", action="store_true",
+                        help="add per-second medians of the episodes still approaching their block to the summary")
     parser.add_argument("--threads", type=int, default=0,
                         help="simulator threads (0: one per core; 1 beside a training run)")
     args = parser.parse_args()
@@ -121,7 +144,7 @@ def main() -> None:
             from padl.embedding.space import SkillSpace
             latent = SkillSpace.load().encode_text([args.skill_text])[0]
         rows, summary = strike_episodes(args.run, args.episodes, args.seed, args.clip, latent, args.goal,
-                                        args.threads)
+                                        args.threads, args.timeline)
         if latent is not None:
             summary["skill_text"] = args.skill_text
     except PadlError as exc:
