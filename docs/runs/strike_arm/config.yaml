@@ -1,0 +1,67 @@
+train:
+  task: strike
+  num_envs: 64
+  samples: 1500000
+  seed: 1
+  ppo:
+    horizon: 32
+    epochs: 4
+    minibatches: 4
+    lr: 2.0e-05
+    disc_lr: 0.0001
+    clip: 0.2
+    gamma: 0.99
+    lam: 0.95
+    value_coef: 1.0
+    w_d: 0.5
+    w_gp: 5.0
+    grad_clip: 1.0
+    update_threads: 0
+    task_weight_init: 3.0
+    task_weight_gain: 0.5
+    task_reward_target: null
+    track_weight: 0.31
+    track_anneal_samples: 10000000
+    bc_epochs: 0
+    bc_lr: 0.001
+    alive_bonus: 0.05
+    bf16: null
+    mirror_weight: 0.0
+    disc_minibatch: 0
+  network:
+    preset: cpu
+    discriminator_hidden:
+    - 256
+    - 256
+    log_std: -2.3
+    log_std_lower_body: -3.5
+    learn_std: false
+    hidden_layers: null
+  env:
+    episode_s: 10.0
+    rsi_prob: 0.5
+    fall_height: 0.3
+    fall_on_contact: true
+    fall_contact_height: 0.15
+    clip_fall_height: true
+    clip_fall_margin: 0.1
+    action_offset: default_pose
+    track_scale: 0.5
+    track_root_vel_weight: 0.7
+    track_root_vel_scale: 2.0
+    track_root_vel_toward_goal: false
+    latent_noise: 0.0
+  goal:
+    min_distance: 2.0
+    max_distance: 8.0
+    facing_success_deg: 15.0
+    location_success_m: 1.0
+    facing_reward_cap: 0.5
+    block_angle_deg: 180.0
+    block_angle_curriculum_samples: 0
+    face_block_weight: 1.0
+    location_near_m: 2.0
+    direction_block_m: 5.0
+    approach_speed_mps: 0.5
+    facing_point_prob: 0.0
+  snapshot_samples: 250000
