@@ -33,7 +33,7 @@ from pathlib import Path
 
 import torch
 
-from padl.env.tasks.rewards import compute_block_up, compute_facing_toward
+from padl.env.tasks.rewards import compute_block_up, compute_heading_velocity_terms
 from padl.errors import PadlError, exit_with_error
 from padl.rl.evaluate import condition_on_latent, open_trained_run
 
@@ -56,8 +56,9 @@ def strike_episodes(run: Path, episodes: int, seed: int, clips: list[str] | None
         obs = trainer.obs = env.reset()
         dt, n = sim.control_dt, episodes
         running = torch.ones(n, dtype=torch.bool)
-        start = closest = env.task.distance(sim.get_state())
-        bearing = env.task.bearing_deg(sim.get_state())
+        first = sim.get_state()
+        start = closest = env.task.distance(first)
+        bearing = env.task.bearing_deg(first)
         t_closest, t_tip = torch.zeros(n), torch.full((n,), float("nan"))
         lowest_up, fell = torch.ones(n), torch.zeros(n, dtype=torch.bool)
         seconds, per_second = round(1.0 / dt), []
@@ -104,9 +105,9 @@ def approach_medians(state, task, approaching: torch.Tensor, t: float) -> dict:
     if n == 0:
         return {"t": t, "approaching": 0}
     v = state.root_lin_vel[:, :2]
-    toward = compute_facing_toward(v, state.root_pos[:, :2], state.object_pos[:, 0, :2])  # v . unit direction
+    dist, toward, _ = compute_heading_velocity_terms(state.root_pos[:, :2], v, state.object_pos[:, 0, :2])
     med = lambda x: round(float(x[approaching].median()), 2)  # noqa: E731
-    return {"t": t, "approaching": n, "distance_m": med(task.distance(state)), "speed_mps": med(v.norm(dim=-1)),
+    return {"t": t, "approaching": n, "distance_m": med(dist), "speed_mps": med(v.norm(dim=-1)),
             "toward_mps": med(toward), "bearing_deg": med(task.bearing_deg(state))}
 
 

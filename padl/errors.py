@@ -1,5 +1,6 @@
 """The one exception type for user mistakes; the CLI prints it as `padl: error: ...`."""
 
+import sys
 from typing import NoReturn
 
 
@@ -9,7 +10,5 @@ class PadlError(Exception):
 
 def exit_with_error(exc: Exception) -> NoReturn:
     """For scripts (benchmarks): print `padl: error: ...` on stderr and exit with status 2, as the CLI does."""
-    import sys
-
     print(f"padl: error: {exc}", file=sys.stderr)
     raise SystemExit(2)

@@ -239,8 +239,9 @@ class _BlockTask(SkillTask):
 
     def bearing_deg(self, state) -> Tensor:
         """(N,) angle in degrees (0-180) between the character's facing and the direction to the block."""
-        cos = compute_facing_toward(_facing(state), state.root_pos[:, :2], state.object_pos[:, 0, :2])
-        return torch.rad2deg(torch.acos(cos.clamp(-1.0, 1.0)))
+        root = state.root_pos[:, :2]
+        direction = compute_point_direction(root, state.object_pos[:, 0, :2], torch.zeros_like(root))
+        return compute_facing_error_deg(_facing(state), direction)
 
 
 class LocationTask(_BlockTask):
