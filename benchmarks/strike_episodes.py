@@ -38,7 +38,7 @@ from padl.errors import PadlError, exit_with_error
 from padl.rl.evaluate import condition_on_latent, open_trained_run
 
 NEAR_M = 0.8
-BEARING_BINS = (("ahead", 0.0, 60.0), ("beside", 60.0, 120.0), ("behind", 120.0, 180.1))
+BEARING_BINS = (("ahead", 0.0, 60.0), ("beside", 60.0, 120.0), ("behind", 120.0, float("inf")))
 
 
 @torch.no_grad()

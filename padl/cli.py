@@ -12,7 +12,7 @@ import json
 import sys
 from pathlib import Path
 
-from padl.errors import PadlError
+from padl.errors import PadlError, print_error
 
 
 class _Parser(argparse.ArgumentParser):
@@ -496,13 +496,13 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         args.func(args)
     except PadlError as exc:
-        print(f"padl: error: {exc}", file=sys.stderr)
+        print_error(exc)
         return 2
     except KeyboardInterrupt:
-        print("padl: error: interrupted", file=sys.stderr)
+        print_error("interrupted")
         return 130
     except OSError as exc:
-        print(f"padl: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
+        print_error(f"{exc.strerror or exc}: {exc.filename or ''}".rstrip(": "))
         return 2
     return 0
 

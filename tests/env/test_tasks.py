@@ -1,4 +1,5 @@
 import math
+from dataclasses import replace
 
 import pytest
 import torch
@@ -190,8 +191,6 @@ def test_facing_without_points_draws_what_it_always_drew():
 
 
 def test_block_bearing_is_the_angle_between_facing_and_the_direction_to_the_block():
-    from dataclasses import replace
-
     yaw = torch.tensor([0.0, 0.0, 0.0, math.pi / 2])
     state = _standing_state(torch.zeros(4, 2), yaw)
     blocks = torch.tensor([[1.0, 1.0, 0.5], [0.0, 2.0, 0.5], [-3.0, 0.0, 0.5], [0.0, -1.0, 0.5]])
