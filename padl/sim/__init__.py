@@ -3,7 +3,7 @@
 from padl.sim.base import SimConfig, SimState, Simulator
 from padl.sim.scene import BlockConfig, SceneConfig
 
-BACKENDS = ("mujoco_cpu",)
+BACKENDS = ("mujoco_cpu", "mjx")
 
 
 def make_simulator(config: SimConfig, scene: SceneConfig | None = None) -> Simulator:
@@ -14,6 +14,10 @@ def make_simulator(config: SimConfig, scene: SceneConfig | None = None) -> Simul
         from padl.sim.mujoco_cpu import MujocoCpuSimulator
 
         return MujocoCpuSimulator(config, scene)
+    if config.backend == "mjx":
+        from padl.sim.mjx import MjxSimulator
+
+        return MjxSimulator(config, scene)
     raise PadlError(f"unknown simulator backend {config.backend!r} (known: {', '.join(BACKENDS)})")
 
 

@@ -25,10 +25,16 @@ class SimConfig:
     one control step is `substeps` physics steps (4 -> 30 Hz). Simulators draw no
     random numbers: the same resets and targets give bitwise the same states."""
 
-    backend: str = "mujoco_cpu"
+    backend: str = "mujoco_cpu"  # mujoco_cpu | mjx
     num_envs: int = 64
     substeps: int = 4
-    threads: int = 0  # 0: one per CPU core
+    threads: int = 0  # mujoco_cpu: stepping threads, 0 = one per CPU core
+    # mjx only
+    impl: str = "jax"  # MJX's implementation: jax (MuJoCo's JAX code) or warp (needs mujoco-warp)
+    precision: str = "auto"  # float32 | float64 | auto: float64 on JAX's CPU device, float32 on GPUs
+    compile_cache: str = ""  # JAX's persistent compilation cache; "" = $PADL_CACHE_DIR/jax or ~/.cache/padl/jax
+    naconmax: int = 0  # warp: contact buffer size (0: MJX's default)
+    njmax: int = 0  # warp: constraint buffer size (0: MJX's default)
 
 
 @dataclass
@@ -78,6 +84,7 @@ class Simulator(ABC):
     object_names: tuple[str, ...]
     substeps: int
     control_dt: float
+    device: torch.device = torch.device("cpu")  # where `get_state`'s tensors live
 
     def reset(
         self,

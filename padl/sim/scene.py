@@ -54,9 +54,12 @@ def block_body_name(colour: str) -> str:
     return f"block_{colour}"
 
 
-def build_scene_model(scene: SceneConfig) -> mujoco.MjModel:
-    """Compile the character MJCF plus the scene's blocks into one model."""
+def build_scene_model(scene: SceneConfig, mjx_compatible: bool = False) -> mujoco.MjModel:
+    """Compile the character MJCF plus the scene's blocks into one model. `mjx_compatible`:
+    the same dynamics in a form MJX's JAX implementation accepts (`make_mjx_compatible`)."""
     spec = mujoco.MjSpec.from_file(str(mjcf_path()))
+    if mjx_compatible:
+        make_mjx_compatible(spec)
     seen: set[str] = set()
     for block in scene.blocks:
         if block.colour not in BLOCK_COLOURS:
@@ -84,3 +87,33 @@ def build_scene_model(scene: SceneConfig) -> mujoco.MjModel:
     if scene.weld_root:
         spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name1="pelvis", objtype=mujoco.mjtObj.mjOBJ_BODY)
     return spec.compile()
+
+
+HULL_SIDES = 16  # sides of the prism that stands in for a cylinder's collision shape
+
+
+def make_mjx_compatible(spec: mujoco.MjSpec) -> None:
+    """Edit `spec` in place into what MJX's JAX implementation accepts, with the same masses,
+    inertias and joints: its contact sensors go (the backend reads floor contacts from the
+    contact data instead), and every cylinder stops colliding and gets a massless convex prism
+    of `HULL_SIDES` sides in its place for collisions (MJX has no cylinder-box collision; the
+    shield is a cylinder and the blocks are boxes). Call before adding the blocks."""
+    resolved = spec.compile()  # geom orientations as the compiler resolves them (the MJCF may give Euler angles)
+    for sensor in list(spec.sensors):
+        spec.delete(sensor)
+    for geom in list(spec.geoms):
+        if geom.type != mujoco.mjtGeom.mjGEOM_CYLINDER or not (geom.contype or geom.conaffinity):
+            continue
+        radius, half = geom.size[0], geom.size[1]
+        angle = np.linspace(0.0, 2.0 * np.pi, HULL_SIDES, endpoint=False)
+        ring = np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1)
+        verts = np.concatenate([np.column_stack([ring, np.full(HULL_SIDES, z)]) for z in (-half, half)])
+        name = f"{geom.name}_hull"
+        spec.add_mesh(name=name, uservert=verts.reshape(-1).tolist())
+        geom.parent.add_geom(
+            name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, pos=resolved.geom(geom.name).pos,
+            quat=resolved.geom(geom.name).quat,
+            contype=geom.contype, conaffinity=geom.conaffinity, condim=geom.condim, friction=geom.friction,
+            mass=0.0, density=0.0, group=3,
+        )
+        geom.contype, geom.conaffinity = 0, 0
