@@ -1,6 +1,6 @@
 """Accuracy of the task-command parser on padl's evaluation file.
 
-    python benchmarks/command_accuracy.py [--backend minilm] [--file padl/control/data/command_eval.yaml] [--errors]
+    python benchmarks/command_accuracy.py [--parser minilm] [--file padl/control/data/command_eval.yaml] [--errors]
     python benchmarks/command_accuracy.py --file padl/control/data/command_plans.yaml [--errors]   # compound commands
     python benchmarks/command_accuracy.py --file padl/control/data/command_refuse.yaml [--errors]  # refusals
 
@@ -96,11 +96,11 @@ def evaluate_plans(parser: CommandParser, plans: list[dict], backend: str) -> tu
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--backend", default="minilm")
+    ap.add_argument("--parser", default="minilm")
     ap.add_argument("--file", type=Path, default=DEFAULT_FILE)
     ap.add_argument("--errors", action="store_true")
     args = ap.parse_args()
-    result, misses = evaluate(args.file, args.backend)
+    result, misses = evaluate(args.file, args.parser)
     if args.errors:
         print("\n".join(misses), file=sys.stderr)
     print(json.dumps(result))

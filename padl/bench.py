@@ -13,7 +13,8 @@ from padl.env.humanoid_env import HumanoidEnv
 from padl.sim import SimConfig, make_simulator
 
 
-def bench_sim(num_envs: int, seconds: float, threads: int = 0, seed: int = 0, block_steps: int = 30) -> dict:
+def bench_sim(num_envs: int, seconds: float, threads: int = 0, seed: int = 0, block_steps: int = 30,
+              backend: str = "mujoco_cpu") -> dict:
     """Control samples per second of the bare physics and of the full environment step,
     on the same states.
 
@@ -22,13 +23,14 @@ def bench_sim(num_envs: int, seconds: float, threads: int = 0, seed: int = 0, bl
     physics: the same substeps alone (`Simulator.step_physics_only`), replayed from
     the very states and targets the environment steps started from.
     rollout: the same again with MuJoCo's own `mujoco.rollout` (one call over all
-    environments, `threads` threads): the reference the environment step is held to.
+    environments, `threads` threads): the reference the environment step is held to
+    (mujoco_cpu only; None for another `backend`).
 
     The three alternate in blocks of `block_steps` control steps until each has run for
     `seconds`, so machine noise hits them alike. Actions are drawn ahead of time from
     N(0, 0.5^2) and converted to PD targets; only the steps themselves are timed.
     """
-    sim = make_simulator(SimConfig(num_envs=num_envs, threads=threads))
+    sim = make_simulator(SimConfig(backend=backend, num_envs=num_envs, threads=threads))
     try:
         env = HumanoidEnv(sim)
         gen = torch.Generator().manual_seed(seed)
@@ -38,10 +40,12 @@ def bench_sim(num_envs: int, seconds: float, threads: int = 0, seed: int = 0, bl
         env.step_pd_targets(targets[0])  # warm-up: first-call allocations
         times = {"env": 0.0, "physics": 0.0, "rollout": 0.0}
         steps = {"env": 0, "physics": 0, "rollout": 0}
-        reference = _RolloutReference(sim)
+        reference = _RolloutReference(sim) if backend == "mujoco_cpu" else None
+        if reference is None:
+            del times["rollout"], steps["rollout"]
         k = 0
         fmt = "{l_bar}{bar}| {n:.1f}/{total:.0f} s"
-        with tqdm(total=3 * seconds, desc="bench sim", unit="s", leave=False, bar_format=fmt) as bar:
+        with tqdm(total=len(times) * seconds, desc="bench sim", unit="s", leave=False, bar_format=fmt) as bar:
             while min(times.values()) < seconds:
                 block = []
                 for _ in range(block_steps):
@@ -50,32 +54,37 @@ def bench_sim(num_envs: int, seconds: float, threads: int = 0, seed: int = 0, bl
                     block.append((sim.save_physics_state(), target))
                     t0 = time.perf_counter()
                     env.step_pd_targets(target)
+                    sim.synchronize()
                     times["env"] += time.perf_counter() - t0
                 resume = sim.save_physics_state()
                 for saved, target in block:
                     sim.restore_physics_state(saved, read_out=False)
+                    sim.synchronize()
                     t0 = time.perf_counter()
                     sim.step_physics_only(target)
+                    sim.synchronize()
                     times["physics"] += time.perf_counter() - t0
-                for saved, target in block:
+                for saved, target in block if reference is not None else ():
                     times["rollout"] += reference.step(saved, target)
                 sim.restore_physics_state(resume, read_out=False)
                 for key in steps:
                     steps[key] += block_steps
-                bar.update(min(sum(times.values()), 3 * seconds) - bar.n)
+                bar.update(min(sum(times.values()), len(times) * seconds) - bar.n)
         physics = steps["physics"] * num_envs / times["physics"]
         envs = steps["env"] * num_envs / times["env"]
-        stock = steps["rollout"] * num_envs / times["rollout"]
-        reference.close()
+        stock = steps["rollout"] * num_envs / times["rollout"] if reference is not None else None
+        if reference is not None:
+            reference.close()
         return {
+            "backend": backend,
             "num_envs": num_envs,
-            "threads": sim.threads,
+            "threads": getattr(sim, "threads", None),
             "substeps": sim.substeps,
             "physics_samples_per_s": round(physics, 1),
             "env_samples_per_s": round(envs, 1),
-            "rollout_samples_per_s": round(stock, 1),
+            "rollout_samples_per_s": round(stock, 1) if stock else None,
             "ratio": round(envs / physics, 4),
-            "env_over_rollout": round(envs / stock, 4),
+            "env_over_rollout": round(envs / stock, 4) if stock else None,
         }
     finally:
         sim.close()
@@ -113,9 +122,10 @@ class _RolloutReference:
 
 
 def bench_train(num_envs: int, samples: int, device: str = "cpu", preset: str = "cpu", threads: int = 0,
-                seed: int = 0) -> dict:
+                seed: int = 0, backend: str = "mujoco_cpu") -> dict:
     """End-to-end training samples/s: a fresh skill-task run of `samples` control samples (in a
-    temporary folder, deleted after) with the learner on `device` and the physics on `threads`."""
+    temporary folder, deleted after) with the learner on `device` and the physics on `backend`
+    (mujoco_cpu: on `threads` threads)."""
     import tempfile
     from pathlib import Path
 
@@ -130,8 +140,9 @@ def bench_train(num_envs: int, samples: int, device: str = "cpu", preset: str = 
     dev = resolve_device(device)
     cfg = TrainConfig(num_envs=num_envs, samples=samples, seed=seed, network=NetworkConfig(preset=preset))
     library = MotionLibrary(load_dataset())
-    sim, env = make_run_env(cfg, library, load_clip_latents(None, library.clip_ids), threads=threads)
+    sim, env = make_run_env(cfg, library, load_clip_latents(None, library.clip_ids), threads=threads, backend=backend)
     with tempfile.TemporaryDirectory() as tmp, sim:
         metrics = train(env, cfg, Path(tmp) / "run", progress=False, device=dev)
-    return {"num_envs": num_envs, "samples": metrics["samples"], "device": str(dev), "preset": preset,
-            "threads": sim.threads, "wall_s": metrics["wall_s"], "train_samples_per_s": metrics["samples_per_s"]}
+    return {"backend": backend, "num_envs": num_envs, "samples": metrics["samples"], "device": str(dev),
+            "preset": preset, "threads": getattr(sim, "threads", None), "wall_s": metrics["wall_s"],
+            "train_samples_per_s": metrics["samples_per_s"]}

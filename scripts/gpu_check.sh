@@ -6,7 +6,8 @@
 # Installs what the machine's Python lacks from the wheels in wheels/ (carried beside the tree,
 # made by `make gpu-wheels` on a machine with network), then writes JSON lines to
 # OUT_DIR/scale.jsonl: physics and training samples/s of mujoco_cpu on all cores with the CUDA
-# learner (cpu and paper presets); then, with the minutes left of BUDGET_S (default 420), it
+# learner (cpu and paper presets), and of the mjx backend at 1024, 4096 and 8192 environments
+# (physics, then training with both presets); then, with the minutes left of BUDGET_S (default 420), it
 # continues training the shipped strike policy on the GPU learner and writes its slim export
 # and its evaluation under the standard conditions to OUT_DIR.
 set -uo pipefail
@@ -19,10 +20,12 @@ mkdir -p "$OUT"
 PY=${PYTHON:-python3}
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}" XLA_PYTHON_CLIENT_PREALLOCATE=false OMP_NUM_THREADS=1
 
-for module in mujoco yaml tqdm tensorboard imageio sentence_transformers; do
+for module in mujoco mujoco.mjx yaml tqdm tensorboard imageio sentence_transformers; do
   if ! $PY -c "import $module" 2>/dev/null; then
     package=$module
-    case $module in yaml) package=pyyaml;; sentence_transformers) package=sentence-transformers;; esac
+    case $module in
+      yaml) package=pyyaml;; sentence_transformers) package=sentence-transformers;; mujoco.mjx) package=mujoco-mjx;;
+    esac
     $PY -m pip install --quiet --no-index --find-links wheels "$package" >>"$OUT/install.log" 2>&1 \
       || echo "{\"install\": \"$package\", \"ok\": false}" >>"$OUT/scale.jsonl"
   fi
@@ -38,7 +41,17 @@ for preset in cpu paper; do
   timeout $(( $(left) > 60 ? 150 : 1 )) $PY benchmarks/thread_scaling.py --num-envs 1024 --seconds 5 \
     --train-samples 262144 --device cuda --preset $preset --threads "$CORES" >>"$OUT/scale.jsonl" 2>>"$OUT/errors.log"
 done
-echo '{"backend": "mjx", "status": "not built: the mjx backend is not part of padl yet"}' >>"$OUT/scale.jsonl"
+# MJX on the GPU: physics and the environment step, then end-to-end training (first calls compile;
+# JAX's persistent cache under PADL_CACHE_DIR keeps the programs for the runs after)
+export PADL_CACHE_DIR="$OUT/cache"
+for n in 1024 4096 8192; do
+  timeout $(( $(left) > 60 ? 120 : 1 )) $PY -m padl bench sim --backend mjx --num-envs $n --seconds 5 --json \
+    >>"$OUT/scale.jsonl" 2>>"$OUT/errors.log"
+done
+for preset in cpu paper; do
+  timeout $(( $(left) > 60 ? 120 : 1 )) $PY -m padl bench train --backend mjx --device cuda --num-envs 4096 \
+    --samples 1048576 --preset $preset --json >>"$OUT/scale.jsonl" 2>>"$OUT/errors.log"
+done
 
 # the shipped strike policy, trained on with the GPU learner in the time left
 T=$(( $(left) - 90 ))

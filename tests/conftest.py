@@ -8,6 +8,21 @@ os.environ.setdefault("MUJOCO_GL", "osmesa")
 torch.set_num_threads(1)
 
 
+def _has_jax() -> bool:
+    try:
+        import jax  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@pytest.fixture(params=["mujoco_cpu", pytest.param("mjx", marks=pytest.mark.skipif(not _has_jax(), reason="no mjx extra"))])
+def sim_backend(request) -> str:
+    """Each physics backend in turn (environment tests run on both; mjx ones use 4 environments
+    of the block-free scene, so they share one compiled step)."""
+    return request.param
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(1234)

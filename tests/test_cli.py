@@ -52,15 +52,20 @@ def test_user_errors_are_one_line(args, message, tmp_path):
     assert list(tmp_path.iterdir()) == []  # nothing written
 
 
-def test_bench_sim_json(capsys):
-    assert main(["bench", "sim", "--num-envs", "4", "--seconds", "0.3", "--json"]) == 0
+def test_bench_sim_json(capsys, sim_backend):
+    assert main(["bench", "sim", "--num-envs", "4", "--seconds", "0.3", "--backend", sim_backend, "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"num_envs", "threads", "substeps", "physics_samples_per_s", "env_samples_per_s",
+    assert set(out) == {"backend", "num_envs", "threads", "substeps", "physics_samples_per_s", "env_samples_per_s",
                         "rollout_samples_per_s", "ratio", "env_over_rollout"}
-    assert out["num_envs"] == 4 and out["substeps"] == 4
-    assert out["physics_samples_per_s"] > 0 and out["env_samples_per_s"] > 0 and out["rollout_samples_per_s"] > 0
+    assert out["backend"] == sim_backend and out["num_envs"] == 4 and out["substeps"] == 4
+    assert out["physics_samples_per_s"] > 0 and out["env_samples_per_s"] > 0
     assert out["ratio"] == pytest.approx(out["env_samples_per_s"] / out["physics_samples_per_s"], rel=1e-3)
-    assert out["env_over_rollout"] == pytest.approx(out["env_samples_per_s"] / out["rollout_samples_per_s"], rel=1e-3)
+    if sim_backend == "mujoco_cpu":  # the stock mujoco.rollout reference exists for the C engine only
+        assert out["rollout_samples_per_s"] > 0
+        assert out["env_over_rollout"] == pytest.approx(out["env_samples_per_s"] / out["rollout_samples_per_s"],
+                                                        rel=1e-3)
+    else:
+        assert out["rollout_samples_per_s"] is None and out["env_over_rollout"] is None
 
 
 def test_the_rollout_reference_steps_the_simulators_physics():
@@ -190,11 +195,14 @@ def test_benchmark_scripts_refuse_bad_input_as_the_cli_does(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("padl: error: ") and "missing" in lines[0]
 
 
-def test_bench_train_json(capsys):
-    assert main(["bench", "train", "--num-envs", "4", "--samples", "256", "--device", "cpu", "--threads", "1", "--json"]) == 0
+def test_bench_train_json(capsys, sim_backend):
+    """A short training run end to end on each physics backend."""
+    assert main(["bench", "train", "--num-envs", "4", "--samples", "256", "--device", "cpu", "--threads", "1",
+                 "--backend", sim_backend, "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"num_envs", "samples", "device", "preset", "threads", "wall_s", "train_samples_per_s"}
-    assert out["samples"] == 256 and out["device"] == "cpu" and out["threads"] == 1
+    assert set(out) == {"backend", "num_envs", "samples", "device", "preset", "threads", "wall_s", "train_samples_per_s"}
+    assert out["samples"] == 256 and out["device"] == "cpu" and out["backend"] == sim_backend
+    assert out["threads"] == (1 if sim_backend == "mujoco_cpu" else None)
     assert out["train_samples_per_s"] > 0
 
 

@@ -47,13 +47,14 @@ def _cmd_bench_sim(args: argparse.Namespace) -> None:
 
     # the simulator's own threads use every core; torch's would only compete with them
     torch.set_num_threads(1)
-    _emit(bench_sim(args.num_envs, args.seconds, threads=args.threads, seed=args.seed), args.json)
+    _emit(bench_sim(args.num_envs, args.seconds, threads=args.threads, seed=args.seed, backend=args.backend), args.json)
 
 
 def _cmd_bench_train(args: argparse.Namespace) -> None:
     from padl.bench import bench_train
 
-    _emit(bench_train(args.num_envs, args.samples, args.device, args.preset, args.threads, args.seed), args.json)
+    _emit(bench_train(args.num_envs, args.samples, args.device, args.preset, args.threads, args.seed, args.backend),
+          args.json)
 
 
 def _cmd_render(args: argparse.Namespace) -> None:
@@ -209,7 +210,8 @@ def _cmd_train(args: argparse.Namespace) -> int | None:
     req = TrainRequest(out=_path(args.out), recipe=args.recipe, preset=args.preset, overrides=args.set,
                        task=args.task, samples=args.samples, num_envs=args.num_envs, seed=args.seed,
                        resume=args.resume, init=_path(args.init), dataset=_path(args.dataset),
-                       embedding=_path(args.embedding), device=args.device)
+                       embedding=_path(args.embedding), device=args.device,
+                       backend=args.backend)
     if args.show_config:
         sys.stdout.write(config_yaml(resolve_request(req)))
         return
@@ -252,7 +254,7 @@ def _cmd_eval_task(args: argparse.Namespace) -> None:
     result = evaluate_task(Path(args.checkpoint), args.episodes, args.seed, conditions,
                            Path(args.embedding) if args.embedding else None,
                            Path(args.dataset) if args.dataset else None, threads=args.threads,
-                           device=resolve_device(args.device))
+                           device=resolve_device(args.device), backend=args.backend)
     _emit(result, args.json)
 
 
@@ -260,7 +262,7 @@ def _cmd_command_parse(args: argparse.Namespace) -> None:
     from padl.control.parser import CommandParser, make_backend
 
     objects = [o.strip().lower() for o in args.objects.split(",") if o.strip()]
-    parser = CommandParser(objects, make_backend(args.backend))
+    parser = CommandParser(objects, make_backend(args.parser))
     for raw in sys.stdin.buffer:  # bytes: one undecodable line must not stop the others
         line = raw.decode("utf-8", errors="replace").rstrip("\n").rstrip("\r")
         try:
@@ -287,9 +289,9 @@ def _cmd_play(args: argparse.Namespace) -> None:
         raise PadlError("give --script FILE or commands, not both")
     script = load_script(Path(args.script)) if args.script else None
     result = play(Path(args.out) if args.out else None, args.seconds, args.seed, args.task_command, args.skill_command, script,
-                  Path(args.policies) if args.policies else None, args.backend,
+                  Path(args.policies) if args.policies else None, args.parser,
                   Path(args.embedding) if args.embedding else None, captions=not args.no_captions,
-                  device=resolve_device(args.device))
+                  device=resolve_device(args.device), backend=args.backend)
     _emit(result, args.json)
 
 
@@ -301,5 +303,5 @@ def _cmd_serve(args: argparse.Namespace) -> None:
     torch.set_num_threads(1)
     if not 0 < args.port < 65536:
         raise PadlError("--port must be in 1..65535")
-    serve(args.host, args.port, Path(args.policies) if args.policies else None, args.backend,
-          device=str(resolve_device(args.device)))
+    serve(args.host, args.port, Path(args.policies) if args.policies else None, args.parser,
+          device=str(resolve_device(args.device)), backend=args.backend)

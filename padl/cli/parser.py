@@ -6,6 +6,7 @@ import argparse
 
 from padl.cli import commands as c
 from padl.errors import PadlError
+from padl.sim import BACKENDS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -73,6 +74,8 @@ class _Shared:
         self.size.add_argument("--height", type=_positive_int, default=272, help="video height (pixels)")
         self.dev = _flag("--device", default="cpu", help="where the networks run: cpu (default), cuda or cuda:N")
         self.thr = _flag("--threads", type=_threads, default=0, help="simulation threads (default 0: one per core)")
+        self.phys = _flag("--backend", choices=list(BACKENDS), default="mujoco_cpu",
+                          help="physics: mujoco_cpu (C MuJoCo on CPU threads) or mjx (MJX on JAX's device)")
 
 
 def _flag(*names, **kwargs) -> argparse.ArgumentParser:
@@ -93,13 +96,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="throughput measurements")
     bench_sub = bench.add_subparsers(dest="bench_command", required=True, parser_class=_Parser)
-    sim = bench_sub.add_parser("sim", parents=[shared.json_, shared.thr], help="physics vs full environment step, samples/s")
+    sim = bench_sub.add_parser("sim", parents=[shared.json_, shared.thr, shared.phys],
+                             help="physics vs full environment step, samples/s")
     sim.add_argument("--num-envs", type=_num_envs, default=64, help="parallel environments")
     sim.add_argument("--seconds", type=_positive_float, default=10.0, help="timed seconds of each of the three measurements")
     sim.add_argument("--seed", type=_seed, default=0, help="seed of the random actions")
     sim.set_defaults(func=c._cmd_bench_sim)
     bt = bench_sub.add_parser(
-        "train", parents=[shared.json_, shared.thr, shared.dev], help="end-to-end training samples/s (a fresh skill-task run)"
+        "train", parents=[shared.json_, shared.thr, shared.dev, shared.phys],
+        help="end-to-end training samples/s (a fresh skill-task run)"
     )
     bt.add_argument("--num-envs", type=_num_envs, default=64, help="parallel environments (default 64)")
     bt.add_argument("--samples", type=_positive_int, default=65536, help="control samples to train (default 65536)")
@@ -169,7 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
     bl.set_defaults(func=c._cmd_embed_baseline)
 
     train = sub.add_parser(
-        "train", parents=[shared.json_, shared.emb, shared.dev], help="train a policy with PPO and the joint skill discriminator"
+        "train", parents=[shared.json_, shared.emb, shared.dev, shared.phys],
+        help="train a policy with PPO and the joint skill discriminator"
     )
     train.add_argument("--recipe", help="a shipped recipe (skill, facing, location, strike, paper) or a recipe .yaml file")
     train.add_argument(
@@ -211,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev_sub = ev.add_subparsers(dest="eval_command", required=True, parser_class=_Parser)
     et = ev_sub.add_parser(
         "task",
-        parents=[shared.json_, shared.emb, shared.thr, shared.dev],
+        parents=[shared.json_, shared.emb, shared.thr, shared.dev, shared.phys],
         help="success, return, episode length and falls of a policy under stated conditions",
     )
     et.add_argument(
@@ -245,13 +251,13 @@ def build_parser() -> argparse.ArgumentParser:
     command_sub = command.add_subparsers(dest="command_command", required=True, parser_class=_Parser)
     cp = command_sub.add_parser("parse", help="task commands on stdin (one per line) -> task, object and skill")
     cp.add_argument("--objects", required=True, help="the scene's objects by colour, e.g. red,green,blue")
-    cp.add_argument("--backend", default="minilm", help="minilm (default, offline) or hf-mc:/path/to/model")
+    cp.add_argument("--parser", default="minilm", help="minilm (default, offline) or hf-mc:/path/to/model")
     cp.add_argument("--json", action="store_true", help="one JSON object per line")
     cp.set_defaults(func=c._cmd_command_parse)
 
     pl = sub.add_parser(
         "play",
-        parents=[shared.json_, shared.emb, shared.pol, shared.dev],
+        parents=[shared.json_, shared.emb, shared.pol, shared.dev, shared.phys],
         help="direct the character with a task and a skill command, on video",
     )
     pl.add_argument("--task-command", help='e.g. "knock over the blue block" (none: the skill command alone)')
@@ -260,13 +266,14 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--seconds", type=_positive_float, help="simulated seconds (default 10, or as long as the script can run)")
     pl.add_argument("--seed", type=_seed, default=0, help="seed of the blocks' placement (default 0)")
     pl.add_argument("--out", help="video file (.mp4 or .gif; default: no video, only the JSON summary)")
-    pl.add_argument("--backend", default="minilm", help="command parser backend (default minilm)")
+    pl.add_argument("--parser", default="minilm", help="command parser backend (default minilm)")
     pl.add_argument("--no-captions", action="store_true", help="do not draw the commands on the video")
     pl.set_defaults(func=c._cmd_play)
 
-    sv = sub.add_parser("serve", parents=[shared.pol, shared.dev], help="live web viewer: type commands, watch the character")
+    sv = sub.add_parser("serve", parents=[shared.pol, shared.dev, shared.phys],
+                        help="live web viewer: type commands, watch the character")
     sv.add_argument("--host", default="127.0.0.1", help="bind address (default: localhost only)")
     sv.add_argument("--port", type=int, default=8080, help="port")
-    sv.add_argument("--backend", default="minilm", help="command parser backend")
+    sv.add_argument("--parser", default="minilm", help="command parser backend")
     sv.set_defaults(func=c._cmd_serve)
     return parser

@@ -57,11 +57,13 @@ def stand_at_origin(sim: Simulator) -> None:
     sim.reset(torch.tensor([0]), torch.as_tensor(default_qpos())[None], torch.zeros(1, QPOS_SIZE - 1))
 
 
-def make_controller(policies_dir: Path | None = None, backend: str = "minilm", embedding: Path | None = None,
-                    start_angle: float = 0.0, device: torch.device | str = "cpu") -> Controller:
+def make_controller(policies_dir: Path | None = None, parser: str = "minilm", embedding: Path | None = None,
+                    start_angle: float = 0.0, device: torch.device | str = "cpu",
+                    backend: str = "mujoco_cpu") -> Controller:
     """One character standing at the origin among the five blocks (a 3 m ring rotated by
     `start_angle`), driven by the task policies in `policies_dir`; the caller closes
-    `controller.sim`. Parser and skill space share one MiniLM.
+    `controller.sim`. `parser`: the command parser's backend; `backend`: the physics'. Parser and skill
+    space share one MiniLM.
 
     Everything allocated up to here is frozen out of the garbage collector's sight
     (`gc.freeze`): a full collection over the ~0.5M objects of MiniLM, its tokenizer
@@ -73,12 +75,12 @@ def make_controller(policies_dir: Path | None = None, backend: str = "minilm", e
 
     policies = load_policies(policies_dir or default_policies_dir(), device)
     space = SkillSpace.load(embedding)
-    parser = CommandParser(list(OBJECTS), make_backend(backend, space.text_encoder))
+    command_parser = CommandParser(list(OBJECTS), make_backend(parser, space.text_encoder))
     scene = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0, start_angle=start_angle))
-    sim = make_simulator(SimConfig(num_envs=1, threads=1), scene)
+    sim = make_simulator(SimConfig(backend=backend, num_envs=1, threads=1), scene)
     try:
         stand_at_origin(sim)
-        controller = Controller(sim, policies, parser, space)
+        controller = Controller(sim, policies, command_parser, space)
         gc.freeze()
         return controller
     except BaseException:
@@ -215,9 +217,9 @@ def script_seconds(script: list[ScriptEntry]) -> float:
 
 def play(out: Path | None, seconds: float | None, seed: int = 0, task_command: str | None = None,
          skill_command: str | None = None, script: list[ScriptEntry] | None = None, policies_dir: Path | None = None,
-         backend: str = "minilm",
+         parser: str = "minilm",
          embedding: Path | None = None, render: RenderConfig | None = None, progress: bool = True,
-         captions: bool = True, device: torch.device | str = "cpu") -> dict:
+         captions: bool = True, device: torch.device | str = "cpu", backend: str = "mujoco_cpu") -> dict:
     """Simulate, render and write `out` (None: no video); -> {"commands": [{"task", "object",
     "skill", "success", "seconds"}, ...], "video": path or None}, one row per command in the
     order they ran. Success: facing held within 15 degrees for 0.5 s, location within 1 m,
@@ -247,7 +249,7 @@ def play(out: Path | None, seconds: float | None, seed: int = 0, task_command: s
         print("play: loading the policies, the parser and the skill embedding", file=sys.stderr, flush=True)
     torch.manual_seed(seed)
     angle = float(torch.empty(1).uniform_(-math.pi, math.pi, generator=torch.Generator().manual_seed(seed)))
-    controller = make_controller(policies_dir, backend, embedding, angle, device)
+    controller = make_controller(policies_dir, parser, embedding, angle, device, backend)
     sim = controller.sim
     if script is None:  # the plan's clauses, their pronouns resolved by the parser
         try:

@@ -57,10 +57,11 @@ class WebViewer:
     """The live viewer: `start()` begins the simulation thread, `close()` ends everything."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, policies_dir: Path | None = None,
-                 backend: str = "minilm", embedding: Path | None = None, device: str = "cpu"):
+                 parser: str = "minilm", embedding: Path | None = None, device: str = "cpu",
+                 backend: str = "mujoco_cpu"):
         import viser
 
-        self.controller = make_controller(policies_dir, backend, embedding, device=device)
+        self.controller = make_controller(policies_dir, parser, embedding, device=device, backend=backend)
         self.sim, self.parser = self.controller.sim, self.controller.parser
         self._lock = threading.Lock()  # the simulation and the controller's commands
         self._edit_lock = threading.Lock()  # one text-box edit at a time, each applying the box's latest value
@@ -235,8 +236,9 @@ class WebViewer:
         self.sim.close()
 
 
-def serve(host: str, port: int, policies_dir: Path | None, backend: str, device: str = "cpu") -> None:
-    viewer = WebViewer(host, port, policies_dir, backend, device=device).start()
+def serve(host: str, port: int, policies_dir: Path | None, parser: str, device: str = "cpu",
+          backend: str = "mujoco_cpu") -> None:
+    viewer = WebViewer(host, port, policies_dir, parser, device=device, backend=backend).start()
     print(f"padl serve: http://{host}:{viewer.port} (Ctrl-C to stop)", flush=True)
     try:
         while True:

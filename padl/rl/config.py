@@ -81,11 +81,11 @@ def train_config_from_saved(saved: dict, where: str = "config.yaml") -> TrainCon
 
 
 def make_run_env(cfg: TrainConfig, library, latents, num_envs: int | None = None, seed: int | None = None,
-                 threads: int = 0):
+                 threads: int = 0, backend: str = "mujoco_cpu"):
     """The simulator and task environment `cfg` trains on (`padl.env.task_env.make_env`), with
     `num_envs` and `seed` instead of the config's where given. -> (sim, env)."""
     from padl.env.task_env import make_env
 
     return make_env(library, latents, task=cfg.task, num_envs=num_envs or cfg.num_envs,
                     seed=cfg.seed if seed is None else seed, env=cfg.env, goal=cfg.goal, tracking=cfg.tracking,
-                    clip_weights=cfg.clip_weights, threads=threads)
+                    clip_weights=cfg.clip_weights, threads=threads, backend=backend)

@@ -59,7 +59,8 @@ def condition_on_latent(env, latent: torch.Tensor) -> None:
 
 
 def open_env(loaded: LoadedPolicy, conditions: EvalConditions, num_envs: int, seed: int,
-             embedding: Path | None = None, dataset: Path | None = None, threads: int = 0):
+             embedding: Path | None = None, dataset: Path | None = None, threads: int = 0,
+             backend: str = "mujoco_cpu"):
     """The policy's task environment under `conditions`. -> (sim, env); close `sim` when done."""
     cfg = loaded.cfg
     if conditions.start is not None:
@@ -74,7 +75,7 @@ def open_env(loaded: LoadedPolicy, conditions: EvalConditions, num_envs: int, se
         cfg.goal = apply_overrides(cfg.goal, conditions.goal)
     library = MotionLibrary(load_dataset(dataset))
     latents = load_clip_latents(embedding, library.clip_ids)
-    sim, env = make_run_env(cfg, library, latents, num_envs=num_envs, seed=seed, threads=threads)
+    sim, env = make_run_env(cfg, library, latents, num_envs=num_envs, seed=seed, threads=threads, backend=backend)
     try:
         if conditions.clips:
             env.library.sample_only(conditions.clips)
@@ -89,7 +90,7 @@ def open_env(loaded: LoadedPolicy, conditions: EvalConditions, num_envs: int, se
 @torch.no_grad()
 def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, conditions: EvalConditions | None = None,
                   embedding: Path | None = None, dataset: Path | None = None, threads: int = 0,
-                  device: torch.device | str = "cpu") -> dict:
+                  device: torch.device | str = "cpu", backend: str = "mujoco_cpu") -> dict:
     """Run the policy's mean action for `episodes` episodes on up to 32 parallel environments.
     Success: skill = no fall; facing = heading error < 15 degrees at the episode's end;
     location = pelvis within 1 m of the target at any time; strike = the block tipped. Returns:
@@ -104,7 +105,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, condition
     conditions = conditions or EvalConditions()
     loaded = load_policy(checkpoint, device)
     n = min(episodes, 32)
-    sim, env = open_env(loaded, conditions, n, seed, embedding, dataset, threads)
+    sim, env = open_env(loaded, conditions, n, seed, embedding, dataset, threads, backend)
     block_task = env.task.num_blocks > 0
     with_skill = loaded.discriminator is not None
     if env.obs_size != loaded.obs_norm.mean.numel():

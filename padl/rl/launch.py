@@ -35,6 +35,7 @@ class TrainRequest:
     dataset: Path | None = None  # None: the built-in dataset
     embedding: Path | None = None  # None: the shipped embedding
     device: str = "cpu"  # where the learner runs: cpu, cuda, cuda:N
+    backend: str = "mujoco_cpu"  # the physics: mujoco_cpu or mjx
 
 
 def resolve_request(req: TrainRequest) -> TrainConfig:
@@ -101,7 +102,8 @@ def launch(req: TrainRequest, progress: bool = True) -> dict | None:
     library = MotionLibrary(load_dataset(req.dataset))
     latents = load_clip_latents(req.embedding, library.clip_ids)
     try:
-        sim, env = make_run_env(cfg, library, latents, seed=cfg.seed + ranks.rank)  # each rank its own episodes
+        # each rank its own episodes
+        sim, env = make_run_env(cfg, library, latents, seed=cfg.seed + ranks.rank, backend=req.backend)
     except ValueError as exc:
         raise PadlError(str(exc)) from None
     start(ranks, device)

@@ -35,6 +35,7 @@ class SimConfig:
     compile_cache: str = ""  # JAX's persistent compilation cache; "" = $PADL_CACHE_DIR/jax or ~/.cache/padl/jax
     naconmax: int = 0  # warp: contact buffer size (0: MJX's default)
     njmax: int = 0  # warp: constraint buffer size (0: MJX's default)
+    state_device: str = "cpu"  # where `get_state` hands the states to torch ("": JAX's own device, no copy)
 
 
 @dataclass
@@ -49,6 +50,7 @@ class SimState:
     character_obs (N, 140) or None: a backend may compute the character observation
     natively; it then equals `padl.character.observation.compute_character_observation`
     of this state.
+    Treat every field as read-only: a backend may hand over its own buffers (mjx: through DLPack).
     unstable (N,) bool or None: the physics engine hit a NaN or a huge acceleration
     during the last step and restarted the environment from the model's default
     state (the rest of this state then describes that restart, not a motion).
@@ -136,6 +138,10 @@ class Simulator(ABC):
     def restore_physics_state(self, saved: object, read_out: bool = True) -> None:
         """Return every environment to a state from `save_physics_state`; with `read_out`
         also recompute what `get_state` reports (benchmarks that only step skip it)."""
+
+    def synchronize(self) -> None:
+        """Wait until the last step has finished (a backend that steps asynchronously returns
+        from `step` early; timings must wait)."""
 
     def close(self) -> None:
         """Release threads and native resources."""

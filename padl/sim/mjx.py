@@ -4,7 +4,9 @@ or its Warp implementation where `mujoco-warp` is installed; `SimConfig.impl`).
 One jitted function advances all environments by one control step: `substeps` physics
 steps in a `lax.fori_loop`, vmapped over the environments, then the read-out (body poses
 at the new state, floor contacts, world angular velocities) packed into one float32 array
-that torch takes over through DLPack without a copy. A second jitted function applies
+that torch takes over through DLPack without a copy (`SimConfig.state_device` "" keeps it on
+JAX's device; the default, "cpu", where the environment layer runs, costs one copy of that
+array per step on a GPU). A second jitted function applies
 resets by mask (whole-batch arrays, so no shape ever recompiles) and reads out the reset
 states. Both take the model as an argument, so JAX's persistent compilation cache
 (`SimConfig.compile_cache`) serves every simulator of the same scene and batch size.
@@ -126,7 +128,7 @@ class MjxSimulator(Simulator):
         self.num_objects = len(self.object_names)
         self.dtype = jnp.float64 if precision == "float64" else jnp.float32
         self.jax_device = jax.devices()[0]
-        self.device = _torch_device(self.jax_device)
+        self.device = torch.device(config.state_device) if config.state_device else _torch_device(self.jax_device)
 
         obj_q = [int(mm.jnt_qposadr[mm.joint(block_body_name(c)).id]) for c in self.object_names]
         obj_v = [int(mm.jnt_dofadr[mm.joint(block_body_name(c)).id]) for c in self.object_names]
@@ -273,10 +275,7 @@ class MjxSimulator(Simulator):
     # --- Simulator hooks -----------------------------------------------------------------------
     def _to_jax(self, t: Tensor):
         """A torch tensor as a JAX array on this simulator's device (DLPack: no copy where both agree)."""
-        t = t.detach()
-        if t.device != self.device:
-            t = t.to(self.device)
-        return self._jnp.from_dlpack(t.contiguous())
+        return self._jax.device_put(self._jnp.from_dlpack(t.detach().contiguous()), self.jax_device)
 
     def _advance(self, pd_targets: Tensor) -> None:
         self._data, self._readout, self._unstable = self._step_fn(
@@ -320,7 +319,7 @@ class MjxSimulator(Simulator):
 
     def _read_state(self) -> SimState:
         m, n, nb, k = self.mjx_model, self.num_envs, len(BODY_NAMES), self.num_objects
-        buf = torch.from_dlpack(self._readout)
+        buf = torch.from_dlpack(self._readout).to(self.device)  # a no-op where JAX's device is that device
         cols, at = {}, 0
         for key, w in (("qpos", m.nq), ("qvel", m.nv), ("xpos", 3 * nb), ("xquat", 4 * nb), ("ang", 3),
                        ("contact", nb), ("obj_ang", 3 * k)):
@@ -336,8 +335,11 @@ class MjxSimulator(Simulator):
             body_contact=cols["contact"] > 0.5,
             object_pos=object_qpos[..., 0:3], object_quat=object_qpos[..., 3:7], object_lin_vel=object_qvel[..., 0:3],
             object_ang_vel=cols["obj_ang"].reshape(n, k, 3),
-            character_obs=None, unstable=torch.from_dlpack(self._unstable).clone(),
+            character_obs=None, unstable=torch.from_dlpack(self._unstable).to(self.device).clone(),
         )
+
+    def synchronize(self) -> None:
+        self._jax.block_until_ready((self._data, self._readout))
 
     def save_physics_state(self) -> np.ndarray:
         """(N, 1 + nq + nv) float64: time, qpos, qvel of every environment."""
@@ -351,7 +353,10 @@ class MjxSimulator(Simulator):
         if saved.shape != (self.num_envs, 1 + m.nq + m.nv):
             raise PadlError(f"physics state must have shape {(self.num_envs, 1 + m.nq + m.nv)}, got {saved.shape}")
         self._apply_reset(np.ones(self.num_envs, dtype=bool), saved[:, 1 : 1 + m.nq], saved[:, 1 + m.nq :])
-        self._data = self._data.replace(time=self._jnp.asarray(saved[:, 0], self.dtype))
+        time = self._data.time  # same dtype and weak type: a changed leaf type would recompile the step
+        # committed to the device as jit outputs are: an uncommitted leaf would compile the step again
+        clock = self._jax.device_put(self._jnp.asarray(saved[:, 0], time.dtype).reshape(time.shape), self.jax_device)
+        self._data = self._data.replace(time=clock)
 
     def full_qpos(self, env: int) -> np.ndarray:
         """The complete qpos of one environment (character and objects), for rendering."""

@@ -14,8 +14,8 @@ def test_compute_fallen_by_hand():
     assert compute_fallen(height, contact, non_foot, 0.3, False).tolist() == [False, True, False, False]
 
 
-def test_env_steps_and_resets_fallen_characters():
-    with make_simulator(SimConfig(num_envs=4)) as sim:
+def test_env_steps_and_resets_fallen_characters(sim_backend):
+    with make_simulator(SimConfig(num_envs=4, backend=sim_backend)) as sim:
         env = HumanoidEnv(sim)
         obs = env.reset()
         assert obs.shape == (4, env.obs_size) == (4, 140)
@@ -34,19 +34,19 @@ def test_env_steps_and_resets_fallen_characters():
         assert falls > 0  # strong random actions topple the character
 
 
-def test_env_resets_an_environment_the_physics_restarted():
+def test_env_resets_an_environment_the_physics_restarted(sim_backend):
     from padl.character.layout import QPOS_SIZE, default_qpos
     from padl.sim import SimConfig, make_simulator
 
-    with make_simulator(SimConfig(num_envs=2)) as sim:
+    with make_simulator(SimConfig(num_envs=4, backend=sim_backend)) as sim:
         env = HumanoidEnv(sim)
         env.reset()
         qvel = torch.zeros(1, QPOS_SIZE - 1, dtype=torch.float64)
         qvel[0, 20] = 1e11
         sim.reset(torch.tensor([0]), torch.as_tensor(default_qpos()).unsqueeze(0), qvel)
-        out = env.step(torch.zeros(2, env.action_size))
-        assert out.fallen.tolist() == [True, False]
-        assert out.state.unstable.tolist() == [True, False]
+        out = env.step(torch.zeros(4, env.action_size))
+        assert out.fallen.tolist() == [True, False, False, False]
+        assert out.state.unstable.tolist() == [True, False, False, False]
 
 
 def test_compute_fallen_with_ase_contact_height_and_per_env_pelvis_threshold():

@@ -15,21 +15,22 @@ def _latents():
     return read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
 
 
-def test_episodes_rsi_latents_and_termination():
+def test_episodes_rsi_latents_and_termination(sim_backend):
     library = MotionLibrary(load_dataset())
     latents = _latents()
-    with make_simulator(SimConfig(num_envs=6)) as sim:
+    n = 4
+    with make_simulator(SimConfig(num_envs=n, backend=sim_backend)) as sim:
         env = TaskEnv(sim, library, latents, EnvConfig(episode_s=0.5, rsi_prob=1.0),
                        torch.Generator().manual_seed(3))
         obs = env.reset()
-        assert obs.shape == (6, env.obs_size) == (6, 140 + 128)
+        assert obs.shape == (n, env.obs_size) == (n, 140 + 128)
         assert torch.allclose(obs[:, 140:], latents[env.clips].float())
         # RSI: the simulator starts where the reference clip is
         state = sim.get_state()
         assert (state.root_pos[:, 2] > 0.05).all()
         truncations = terminations = 0
         for _ in range(40):
-            step = env.step(torch.zeros(6, env.action_size))
+            step = env.step(torch.zeros(n, env.action_size))
             assert torch.equal(step.latents, latents[step.clips].float())
             assert not (step.terminated & step.truncated).any()
             truncations += int(step.truncated.sum())
@@ -38,7 +39,7 @@ def test_episodes_rsi_latents_and_termination():
             # the next observation carries each environment's (possibly new) latent
             assert torch.allclose(step.obs[:, 140:], latents[env.clips].float())
         assert env.max_steps == 15
-        assert truncations + terminations > 6  # episodes ended and restarted
+        assert truncations + terminations > n  # episodes ended and restarted
         assert terminations > 0  # the zero action does not keep the character up
 
 
