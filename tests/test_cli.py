@@ -256,3 +256,47 @@ def test_the_error_line_tracks_the_stream():
     assert s.mid_line
     s.write("done\n")
     assert not s.mid_line and s.getvalue() == "bar 50%\rdone\n"
+
+
+def test_eval_coverage_interpolate_and_commands_cli(policies_dir, tmp_path, capsys):
+    """The measurement commands end to end on a tiny skill policy (short trajectories)."""
+    skill = str(policies_dir / "skill")
+    short = ["--control-steps", "4"]  # 4 control steps per trajectory instead of 300
+    assert main(["eval", "coverage", "--checkpoint", skill, "--plot", str(tmp_path / "c.png"), *short, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {"eps", "coverage", "auc", "per_clip"} <= set(out) and (tmp_path / "c.png").is_file()
+    assert out["steps"] == 4
+    assert main(["eval", "coverage", "--compare", skill, skill, "--labels", "a", "b", "--plot",
+                 str(tmp_path / "cmp.png"), *short, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["auc"]) == {"a", "b"} and out["auc"]["a"] == out["auc"]["b"]
+    assert main(["eval", "interpolate", "--checkpoint", skill, "--from", "walk forward", "--to", "sprint",
+                 "--steps", "3", "--episodes", "1", *short, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["t"] == [0.0, 0.5, 1.0] and len(out["pelvis_height"]) == 3 and out["control_steps"] == 4
+    tsv = tmp_path / "c.tsv"
+    tsv.write_text("knock over the red block\tstrike\tred\nface the blue block\tfacing\tblue\n")
+    assert main(["eval", "commands", "--file", str(tsv), "--objects", "red,blue"]) == 0
+    text = capsys.readouterr().out
+    assert "task_accuracy: 1.0" in text and "object_accuracy: 1.0" in text
+    assert any(line.split()[:3] == ["strike", "0", "1"] for line in text.splitlines())  # the confusion row
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["eval", "coverage", "--checkpoint", "{facing}"], "skill policy"),
+        (["eval", "coverage", "--checkpoint", "{skill}", "--plot", "x.jpg"], ".png"),
+        (["eval", "coverage"], "--checkpoint DIR or --compare"),
+        (["eval", "coverage", "--compare", "{skill}", "{skill}", "--embeddings", "-"], "one entry per"),
+        (["eval", "interpolate", "--checkpoint", "{skill}", "--from", " ", "--to", "run"], "--from is empty"),
+        (["eval", "commands", "--file", "missing.tsv", "--objects", "red"], "missing.tsv"),
+    ],
+)
+def test_measurement_errors_are_one_line(args, message, policies_dir, tmp_path):
+    args = [a.format(facing=policies_dir / "facing", skill=policies_dir / "skill") for a in args]
+    res = _run(*args, cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    lines = [line for line in res.stderr.splitlines() if line.strip() and "Loading weights" not in line]
+    assert len(lines) == 1 and lines[0].startswith("padl: error: ") and message in lines[0], res.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -16,6 +16,7 @@ LAYERS = [
     {"rl"},
     {"bench"},
     {"control"},
+    {"eval"},
     {"cli"},
     {"__main__"},
 ]

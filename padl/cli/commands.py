@@ -258,6 +258,89 @@ def _cmd_eval_task(args: argparse.Namespace) -> None:
     _emit(result, args.json)
 
 
+def _compare_args(args: argparse.Namespace) -> list[tuple[Path, Path | None, str]]:
+    """(checkpoint, embedding, label) of each --compare policy."""
+    dirs = [Path(d) for d in args.compare]
+    embs = args.embeddings or ["-"] * len(dirs)
+    labels = args.labels or [d.name for d in dirs]
+    if len(embs) != len(dirs) or len(labels) != len(dirs):
+        raise PadlError("--embeddings and --labels need one entry per --compare folder")
+    return [(d, None if e == "-" else Path(e), lab) for d, e, lab in zip(dirs, embs, labels)]
+
+
+def _cmd_eval_coverage(args: argparse.Namespace) -> None:
+    import torch
+
+    from padl.eval.coverage import evaluate_coverage
+    from padl.eval.plots import plot_coverage
+
+    torch.set_num_threads(1)
+    if (args.checkpoint is None) == (args.compare is None):
+        raise PadlError("give --checkpoint DIR or --compare DIR [DIR ...]")
+    if args.compare is None and (args.embeddings or args.labels):
+        raise PadlError("--embeddings and --labels go with --compare")
+    if args.plot and not args.plot.lower().endswith(".png"):
+        raise PadlError(f"{args.plot}: plots are written as .png")
+    runs = ([(Path(args.checkpoint), _path(args.embedding), Path(args.checkpoint).name)] if args.checkpoint
+            else _compare_args(args))
+    dataset = _path(args.dataset)
+    results = [evaluate_coverage(ckpt, args.episodes_per_caption, emb, dataset, args.control_steps, args.seed,
+                                 backend=args.backend,
+                                 device=resolve_device(args.device)) for ckpt, emb, _ in runs]
+    if args.plot:
+        plot_coverage(results, [label for _, _, label in runs], Path(args.plot))
+    if args.checkpoint:
+        _emit(results[0], args.json)
+    else:
+        _emit({"compare": {label: r for (_, _, label), r in zip(runs, results)},
+               "auc": {label: r["auc"] for (_, _, label), r in zip(runs, results)}}, args.json)
+
+
+def _cmd_eval_interpolate(args: argparse.Namespace) -> None:
+    import torch
+
+    from padl.eval.interpolate import evaluate_interpolation
+    from padl.eval.plots import plot_interpolation
+
+    torch.set_num_threads(1)
+    if args.plot and not args.plot.lower().endswith(".png"):
+        raise PadlError(f"{args.plot}: plots are written as .png")
+    result = evaluate_interpolation(Path(args.checkpoint), args.text_from, args.text_to, args.steps, args.episodes,
+                                    _path(args.embedding), args.seed, args.control_steps, backend=args.backend,
+                                    device=resolve_device(args.device))
+    if args.plot:
+        plot_interpolation(result, Path(args.plot))
+    _emit(result, args.json)
+
+
+def _cmd_eval_commands(args: argparse.Namespace) -> None:
+    from padl.eval.commands import confusion_lines, evaluate_commands
+
+    objects = [o.strip() for o in args.objects.split(",") if o.strip()] if args.objects else None
+    result = evaluate_commands(Path(args.file), objects, args.parser)
+    if args.json:
+        _emit(result, True)
+        return
+    for key in ("file", "commands", "task_accuracy", "object_accuracy"):
+        print(f"{key}: {result[key]}")
+    for key, title in (("task_confusion", "task"), ("object_confusion", "object")):
+        print("\n".join(["", *confusion_lines(result[key], title)]))
+
+
+def _cmd_report(args: argparse.Namespace) -> None:
+    import torch
+
+    from padl.eval.report import ReportRequest, write_report
+
+    torch.set_num_threads(1)
+    compare = _compare_args(args) if args.compare else []
+    if not args.compare and (args.embeddings or args.labels):
+        raise PadlError("--embeddings and --labels go with --compare")
+    result = write_report(ReportRequest(out=Path(args.out), policies=_path(args.policies), compare=compare,
+                                        episodes=args.episodes, device=str(resolve_device(args.device))))
+    _emit(result, args.json)
+
+
 def _cmd_command_parse(args: argparse.Namespace) -> None:
     from padl.control.parser import CommandParser, make_backend
 

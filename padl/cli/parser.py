@@ -247,6 +247,55 @@ def build_parser() -> argparse.ArgumentParser:
     et.add_argument("--dataset", help="dataset folder (default: the built-in dataset)")
     et.set_defaults(func=c._cmd_eval_task)
 
+    cov = ev_sub.add_parser(
+        "coverage", parents=[shared.json_, shared.emb, shared.dev, shared.phys],
+        help="dataset coverage of a skill policy prompted with every clip's captions (the paper's measure)",
+    )
+    cov.add_argument("--checkpoint", help="a skill-policy run or export (e.g. padl/data/checkpoints/policies/skill)")
+    cov.add_argument("--compare", nargs="+", metavar="DIR", help="several skill policies, one curve each, in one figure")
+    cov.add_argument("--embeddings", nargs="+", metavar="EMB",
+                     help="with --compare: each policy's skill space, in order ('-' = the shipped one)")
+    cov.add_argument("--labels", nargs="+", metavar="NAME", help="with --compare: the legend's names (default: folder names)")
+    cov.add_argument("--episodes-per-caption", type=_whole(1, 64), default=1,
+                     help="trajectories per caption: the mean action, then sampled actions (default 1)")
+    cov.add_argument("--dataset", help="dataset folder (default: the built-in dataset)")
+    cov.add_argument("--seed", type=_seed, default=0, help="seed of the sampled actions (default 0)")
+    cov.add_argument("--control-steps", type=_whole(1, 3000), default=300, help="steps per trajectory (default 300: 10 s)")
+    cov.add_argument("--plot", help="write the curve(s) to this .png")
+    cov.set_defaults(func=c._cmd_eval_coverage)
+
+    ip = ev_sub.add_parser(
+        "interpolate", parents=[shared.json_, shared.emb, shared.dev, shared.phys],
+        help="a skill policy under slerp(z_from, z_to, t): forward speed, pelvis height and falls per t",
+    )
+    ip.add_argument("--checkpoint", required=True, help="a skill-policy run or export")
+    ip.add_argument("--from", dest="text_from", required=True, help="the skill command at t = 0")
+    ip.add_argument("--to", dest="text_to", required=True, help="the skill command at t = 1")
+    ip.add_argument("--steps", type=_whole(2, 33), default=5, help="values of t from 0 to 1 (default 5)")
+    ip.add_argument("--episodes", type=_whole(1, 64), default=8, help="episodes per t (default 8)")
+    ip.add_argument("--seed", type=_seed, default=0, help="seed of the sampled actions (default 0)")
+    ip.add_argument("--control-steps", type=_whole(1, 3000), default=300, help="steps per episode (default 300: 10 s)")
+    ip.add_argument("--plot", help="write the curves to this .png")
+    ip.set_defaults(func=c._cmd_eval_interpolate)
+
+    ec = ev_sub.add_parser("commands", parents=[shared.json_],
+                           help="task and object accuracy of the command parser, with confusion tables")
+    ec.add_argument("--file", required=True,
+                    help="command<TAB>task<TAB>object[,object] lines (.tsv), or a set of padl/control/data/ (.yaml)")
+    ec.add_argument("--objects", help="scene objects, comma-separated (default: the YAML set's)")
+    ec.add_argument("--parser", default="minilm", help="command parser backend (default minilm)")
+    ec.set_defaults(func=c._cmd_eval_commands)
+
+    rp = sub.add_parser("report", parents=[shared.json_, shared.dev],
+                        help="measure the shipped checkpoints and write DIR/index.html and DIR/report.md")
+    rp.add_argument("--out", required=True, help="folder to write the report into")
+    rp.add_argument("--policies", help="folder with skill/, facing/, location/, strike/ (default: the shipped ones)")
+    rp.add_argument("--compare", nargs="+", metavar="DIR", help="skill policies for the coverage comparison")
+    rp.add_argument("--embeddings", nargs="+", metavar="EMB", help="their skill spaces, in order ('-' = the shipped one)")
+    rp.add_argument("--labels", nargs="+", metavar="NAME", help="their names in the figure")
+    rp.add_argument("--episodes", type=_whole(1, 256), default=32, help="episodes per task evaluation (default 32)")
+    rp.set_defaults(func=c._cmd_report)
+
     command = sub.add_parser("command", help="language commands")
     command_sub = command.add_subparsers(dest="command_command", required=True, parser_class=_Parser)
     cp = command_sub.add_parser("parse", help="task commands on stdin (one per line) -> task, object and skill")
