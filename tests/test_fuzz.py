@@ -146,3 +146,96 @@ def test_cli_numbers_parse_or_refuse_in_one_line(command, flag, value):
     for name in ("seconds",):
         v = getattr(args, name, None)
         assert v is None or 0 < v <= 1e7
+
+
+deepmimic_texts = st.one_of(
+    st.sampled_from(['{"Loop": "wrap", "Frames": []}', '{"Loop": "none", "Frames": [[0.03, 1, 2]]}',
+                     '{"Frames": [[NaN, 0, 0, 0, 1, 0, 0, 0]]}', '{"Frames": ' + "[" * 3000 + "]" * 3000 + "}",
+                     '{"Loop": "wrap", "Frames": [[1e309' + ", 0" * 43 + "]]}", '[1, 2, 3]', "\x00\xff"]),
+    st.text(max_size=400),
+    st.lists(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=0, max_size=50), max_size=6).map(
+        lambda frames: '{"Loop": "wrap", "Frames": %s}' % str(frames).replace("nan", "NaN").replace("inf", "Infinity")),
+)
+
+
+@FUZZ
+@given(text=deepmimic_texts)
+def test_deepmimic_importer(tmp_path_factory, text):
+    """DeepMimic motion files: random text, wrong frame widths, NaN and overflowing numbers, deep nesting."""
+    from padl.motion.importers.deepmimic import import_deepmimic
+
+    path = tmp_path_factory.mktemp("dm") / "motion.txt"
+    path.write_text(text, errors="surrogateescape")
+    _accepted_or_refused(import_deepmimic, path)
+
+
+ase_arrays = st.one_of(
+    st.binary(max_size=600),
+    st.fixed_dictionaries({"shape": st.tuples(st.integers(0, 30), st.integers(0, 30)),
+                           "fill": st.sampled_from([0.0, np.nan, np.inf, 1e30]),
+                           "dtype": st.sampled_from(["float32", "float64", "int8", "<U2"])}),
+)
+
+
+@FUZZ
+@given(spec=ase_arrays)
+def test_ase_importer(tmp_path_factory, spec):
+    """ASE `.npy` motion files: random bytes, plain arrays of any dtype and shape, NaN and huge values."""
+    from padl.motion.importers.ase import import_ase
+
+    path = tmp_path_factory.mktemp("ase") / "motion.npy"
+    if isinstance(spec, bytes):
+        path.write_bytes(spec)
+    else:
+        with np.errstate(invalid="ignore"):  # NaN and inf cast to integers on purpose
+            np.save(path, np.full(spec["shape"], spec["fill"]).astype(spec["dtype"]))
+    _accepted_or_refused(import_ase, path)
+
+
+def test_a_header_declaring_a_billion_frames_is_refused_before_allocation(tmp_path):
+    """An .npy header may declare any shape: the reader refuses a huge one without allocating it."""
+    import tracemalloc
+
+    from padl.motion.clip import load_clip
+    from padl.motion.importers.ase import import_ase
+
+    for name, reader in (("clip.npz", load_clip), ("motion.npy", import_ase)):
+        path = tmp_path / name
+        header = "{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000, 38), }"
+        raw = b"\x93NUMPY\x01\x00" + len(header.ljust(118) + "\n").to_bytes(2, "little") + (header.ljust(118) + "\n").encode()
+        if name.endswith(".npz"):
+            import zipfile
+
+            with zipfile.ZipFile(path, "w") as z:
+                z.writestr("qpos.npy", raw + b"\x00" * 64)
+                z.writestr("fps.npy", raw[:0] + _npy_scalar(30.0))
+        else:
+            path.write_bytes(raw + b"\x00" * 64)
+        tracemalloc.start()
+        with pytest.raises(PadlError):
+            reader(path)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        assert peak < 50e6, (name, peak)  # not the 304 GB the header asks for
+
+
+def _npy_scalar(value: float) -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    np.save(buf, np.float64(value))
+    return buf.getvalue()
+
+
+def test_symlinks_out_of_a_dataset_are_refused(tmp_path):
+    """A clip file inside the dataset folder that is a symlink to a file outside it."""
+    from padl.motion.dataset import load_dataset
+
+    outside = tmp_path / "outside.npz"
+    outside.write_bytes(b"secret")
+    root = tmp_path / "data"
+    root.mkdir()
+    (root / "walk.npz").symlink_to(outside)
+    (root / "dataset.yaml").write_text("clips:\n  - {id: walk, file: walk.npz, captions: [walk]}\n")
+    with pytest.raises(PadlError, match="outside the dataset folder"):
+        load_dataset(root, check_clips=True)

@@ -63,6 +63,18 @@ def physics_restarted(state: SimState) -> Tensor:
     return state.unstable
 
 
+MAX_SPEED = 1e3  # m/s or rad/s: a root or joint faster than this is an exploded simulation
+
+
+def state_faulted(state: SimState, obs: Tensor) -> Tensor:
+    """(N,) bool: environments whose step cannot be learned from: the physics engine restarted
+    them, or their state or observation `obs` (N, F) holds NaN or inf, or a root or joint speed
+    beyond MAX_SPEED (an exploded simulation the engine did not catch)."""
+    speeds = torch.cat((state.root_lin_vel, state.root_ang_vel, state.dof_vel), dim=1)
+    finite = torch.isfinite(obs).all(dim=1) & torch.isfinite(state.root_pos).all(dim=1)
+    return physics_restarted(state) | ~finite | ~(speeds.abs() <= MAX_SPEED).all(dim=1)
+
+
 class HumanoidEnv:
     def __init__(self, sim: Simulator, config: StandingEnvConfig | None = None):
         self.sim = sim

@@ -21,7 +21,7 @@ from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.character.observation import heading_planar_velocity, observation_indices, observation_size, observe_state
 from padl.character.rotations import heading_angle
 from padl.env.actions import action_to_pd_targets, make_action_mapping
-from padl.env.humanoid_env import compute_fallen, non_foot_mask, physics_restarted
+from padl.env.humanoid_env import compute_fallen, non_foot_mask, state_faulted
 from padl.env.tasks.tasks import SkillTask, Task, TaskConfig, make_task
 from padl.motion.library import MotionLibrary
 from padl.sim.base import SimState, Simulator
@@ -76,7 +76,7 @@ class EnvStep:
     task_reward: Tensor  # (N,) r_task of the state the step reached
     success: Tensor  # (N,) bool: the task's success test on that state
     state: SimState  # before resets
-    unstable: Tensor  # (N,) bool: the physics engine restarted the environment
+    unstable: Tensor  # (N,) bool: a physics fault (`state_faulted`): the environment was reset, its step is void
     track_reward: Tensor  # (N,) DeepMimic-style pose tracking reward (0 when not computed or no reference)
 
 
@@ -198,13 +198,23 @@ class TaskEnv:
         next_obs = observe_state(state, self.obs_indices)
         self.steps += 1
         fell = self.fallen(state, clips)
-        unstable = physics_restarted(state)
+        unstable = state_faulted(state, next_obs)
+        void = bool(unstable.any())  # void steps: nothing non-finite may leave them (the rows are masked downstream)
+        if void:
+            next_obs = torch.where(unstable[:, None], torch.zeros_like(next_obs), next_obs)
+            fell = fell & ~unstable
         terminated = fell | self.task.terminate(state) | unstable
         truncated = (self.steps >= self.max_steps) & ~terminated
         task_reward, success = self.task.reward(state), self.task.success(state)
         track = (self.tracking_reward(state, clips, self.steps) if self.compute_tracking
                  else torch.zeros_like(task_reward))
+        if void:
+            task_reward = torch.where(unstable, torch.zeros_like(task_reward), task_reward)
+            track = torch.where(unstable, torch.zeros_like(track), track)
+            success = success & ~unstable
         pre_reset = self._policy_obs(next_obs, state)
+        if void:
+            pre_reset = torch.where(unstable[:, None], torch.zeros_like(pre_reset), pre_reset)
         done = terminated | truncated
         obs, char_obs = pre_reset, next_obs
         if done.any():

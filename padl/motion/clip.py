@@ -54,10 +54,31 @@ def validate_clip(clip: Clip, name: str = "clip") -> None:
         raise PadlError(f"{name}: root quaternion of frame {bad} is not unit length (norm {norms[bad]:.4f})")
 
 
+def _check_declared_sizes(path: Path) -> None:
+    """Refuse an .npz whose arrays declare more data than the archive holds (a header may claim
+    any shape: numpy would allocate it before reading), before anything is allocated."""
+    from numpy.lib import format as npy_format
+
+    if not zipfile.is_zipfile(path):
+        return  # np.load refuses it below
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            if not info.filename.endswith(".npy"):
+                continue
+            with archive.open(info) as f:
+                version = npy_format.read_magic(f)
+                read = npy_format.read_array_header_1_0 if version == (1, 0) else npy_format.read_array_header_2_0
+                shape, _, dtype = read(f)
+            declared = int(np.prod(shape, dtype=np.float64)) * max(dtype.itemsize, 1)
+            if declared > info.file_size:
+                raise PadlError(f"{path}: {info.filename} declares {shape} but holds {info.file_size} bytes")
+
+
 def load_clip(path: str | Path) -> Clip:
     """Read and validate a clip file."""
     path = Path(path)
     try:
+        _check_declared_sizes(path)
         with np.load(path, allow_pickle=False) as data:
             if "fps" not in data or "qpos" not in data:
                 raise PadlError(f"{path}: a clip file needs 'fps' and 'qpos'")

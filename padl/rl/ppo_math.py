@@ -9,10 +9,10 @@ from torch import Tensor
 def step_reward(skill: Tensor, task: Tensor, task_weight: float, track: Tensor, track_weight: float,
                 fell: Tensor, unstable: Tensor, alive_bonus: float = 0.0) -> Tensor:
     """r = r_skill + lambda r_task + w_track r_track + alive_bonus on every step that did not fall;
-    0 on a step the physics engine restarted (it describes MuJoCo's default state, not the
-    policy's motion). All (T, N); fell and unstable bool."""
+    0 on a void step (a physics fault: its state is MuJoCo's restart, or broken, not the policy's
+    motion; 0 even where a broken state made the other terms NaN). All (T, N); fell and unstable bool."""
     reward = skill + task_weight * task + track_weight * track + alive_bonus * (~fell).to(skill.dtype)
-    return reward * (~unstable).to(skill.dtype)
+    return torch.where(unstable, torch.zeros_like(reward), reward)
 
 
 def compute_gae(rewards: Tensor, values: Tensor, next_values: Tensor, *, terminated: Tensor, truncated: Tensor,

@@ -64,10 +64,12 @@ def finish_rollout(t: Trainer, out: dict[str, Tensor], restarts: int, seeded: bo
     h = t.cfg.ppo.horizon
     flat = lambda x: x.reshape(-1, *x.shape[2:])  # noqa: E731
     x, raw = flat(out["obs"]), flat(out["raw_obs"])
+    void = flat(out["unstable"])  # physics faults: their transitions reach no normaliser, PPO or discriminator
     values = t.value(torch.cat((x, t.obs_norm(flat(out["next_raw_obs"]))))).view(2, h, -1)
-    t.obs_norm.update(raw[t.env.num_envs:] if seeded else raw, t.gather)
+    seen = slice(t.env.num_envs if seeded else 0, None)
+    t.obs_norm.update(raw[seen][~void[seen]] if void.any() else raw[seen], t.gather)
     s, s2, z = flat(out["s"]), flat(out["s2"]), flat(out["z"])
-    t.disc_norm.update(s, t.gather)
+    t.disc_norm.update(s[~void] if void.any() else s, t.gather)
     r_skill = skill_reward(t.disc(t.disc_norm(s), t.disc_norm(s2), z)).view(h, -1)
     t.last_track_weight = t.track_weight()
     reward = step_reward(r_skill, out["task_reward"], t.task_weight, out["track_reward"], t.last_track_weight,
@@ -75,7 +77,9 @@ def finish_rollout(t: Trainer, out: dict[str, Tensor], restarts: int, seeded: bo
     adv, ret = compute_gae(reward, values[0], values[1], terminated=out["terminated"], truncated=out["truncated"],
                            gamma=t.cfg.ppo.gamma, lam=t.cfg.ppo.lam)
     t.samples += x.shape[0] * t.ranks.world_size  # every rank collected as many
-    return {"obs": x, "actions": flat(out["actions"]), "logp": flat(out["logp"]),
-            "adv": flat(adv), "ret": flat(ret), "s": s, "s2": s2, "z": z, "clips": flat(out["clips"]),
-            "reward": r_skill, "task_reward": out["task_reward"], "track_reward": out["track_reward"],
-            "physics_restarts": restarts, "raw_obs": raw}
+    rows = {"obs": x, "actions": flat(out["actions"]), "logp": flat(out["logp"]), "adv": flat(adv), "ret": flat(ret),
+            "s": s, "s2": s2, "z": z, "clips": flat(out["clips"]), "raw_obs": raw}
+    if void.any():
+        rows = {k: v[~void] for k, v in rows.items()}
+    return {**rows, "reward": r_skill, "task_reward": out["task_reward"], "track_reward": out["track_reward"],
+            "physics_restarts": restarts}

@@ -45,11 +45,18 @@ def to_padl_quats(q: np.ndarray) -> np.ndarray:
     return np.stack((q[..., 0], q[..., 1], -q[..., 3], q[..., 2]), axis=-1)
 
 
+MAX_FILE_BYTES = 256 * 2**20  # an hour of frames at 120 Hz is ~100 MB of JSON
+
+
 def read_frames(path: Path) -> tuple[np.ndarray, bool]:
     try:
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise PadlError(f"{path}: larger than {MAX_FILE_BYTES // 2**20} MB, more than any motion clip")
         raw = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise PadlError(f"{path}: not a DeepMimic motion file ({exc})") from None
+    except RecursionError:  # lists nested thousands deep
+        raise PadlError(f"{path}: not a DeepMimic motion file (nested too deep)") from None
     if not isinstance(raw, dict) or not isinstance(raw.get("Frames"), list):
         raise PadlError(f"{path}: needs a 'Frames' list")
     try:
