@@ -62,6 +62,7 @@ def write_report(req: ReportRequest, progress: bool = True) -> dict:
         bar.update(1)
 
     skill = policies / "skill"
+    shown = _shown(policies)
     cov = evaluate_coverage(skill, steps=req.steps, device=req.device)
     plot_coverage([cov], ["skill"], out / "coverage.png")
     step("coverage")
@@ -70,7 +71,7 @@ def write_report(req: ReportRequest, progress: bool = True) -> dict:
         "title": "Dataset coverage of the skill policy",
         "text": f"Area under the coverage curve (eps in [0, 3], normalised): {cov['auc']:.3f} over "
                 f"{cov['clips']} clips and {cov['trajectories']} captions.",
-        "command": f"padl eval coverage --checkpoint {skill} --plot coverage.png --json",
+        "command": f"padl eval coverage --checkpoint {shown}/skill --plot coverage.png --json",
         "figure": "coverage.png",
         "table": (["clip", "AUC"], [[c, f"{a:.3f}"] for c, a in worst]),
     })
@@ -80,8 +81,8 @@ def write_report(req: ReportRequest, progress: bool = True) -> dict:
         labels = [label for _, _, label in req.compare]
         plot_coverage(results, labels, out / "coverage_compare.png")
         step("coverage comparison")
-        flags = " ".join(str(p) for p, _, _ in req.compare)
-        embs = " ".join(str(e) if e else "-" for _, e, _ in req.compare)
+        flags = " ".join(_shown(p) for p, _, _ in req.compare)
+        embs = " ".join(_shown(e) if e else "-" for _, e, _ in req.compare)
         sections.append({
             "title": "Coverage: learned skill space against the raw and PCA text latents",
             "text": "Each policy conditioned on the captions' latents of its own space.",
@@ -104,7 +105,7 @@ def write_report(req: ReportRequest, progress: bool = True) -> dict:
     sections.append({
         "title": "Task success under the standard conditions",
         "text": f"Standing starts, z = the skill command's text latent, {req.episodes} episodes of 10 s, seed 0.",
-        "command": f"padl eval task --checkpoint {policies}/TASK --start standing --skill-text TEXT "
+        "command": f"padl eval task --checkpoint {shown}/TASK --start standing --skill-text TEXT "
                    f"--episodes {req.episodes} --seed 0 --json",
         "figure": "tasks.png",
         "table": (["policy", "skill command", "success", "fall rate", "mean episode (s)"], rows),
@@ -121,7 +122,7 @@ def write_report(req: ReportRequest, progress: bool = True) -> dict:
         sections.append({
             "title": f"Interpolation: {a!r} to {b!r}",
             "text": "slerp(z_from, z_to, t), standing starts, 8 episodes per t.",
-            "command": f"padl eval interpolate --checkpoint {skill} --from {json.dumps(a)} --to {json.dumps(b)} "
+            "command": f"padl eval interpolate --checkpoint {shown}/skill --from {json.dumps(a)} --to {json.dumps(b)} "
                        f"--plot {name} --json",
             "figure": name,
             "table": (["t", "forward speed (m/s)", "pelvis height (m)", "fall rate"], table),
@@ -148,6 +149,14 @@ def write_report(req: ReportRequest, progress: bool = True) -> dict:
     (out / "report.md").write_text(_markdown(sections, meta))
     (out / "index.html").write_text(_html(sections, meta))
     return {"out": str(out), "files": sorted(p.name for p in out.iterdir()), **summary, "wall_s": meta["wall_s"]}
+
+
+def _shown(path: Path) -> str:
+    """A path as a command line here would give it: relative to the working folder when inside it."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
 
 
 def _machine() -> dict:

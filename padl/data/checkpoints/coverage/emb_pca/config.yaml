@@ -1,0 +1,24 @@
+kind: pca
+text_encoder: minilm
+dataset: null
+clip_ids:
+- backflip
+- cartwheel
+- crawl
+- dance_a
+- dance_b
+- dance_spin
+- getup_facedown
+- getup_faceup
+- jog
+- jump
+- kick
+- punch
+- roll
+- run
+- sideflip
+- spin
+- spinkick
+- stealthy_walk
+- walk
+- zombie_walk
