@@ -59,7 +59,9 @@ def test_bench_sim_json(capsys, sim_backend):
                         "rollout_samples_per_s", "ratio", "env_over_rollout"}
     assert out["backend"] == sim_backend and out["num_envs"] == 4 and out["substeps"] == 4
     assert out["physics_samples_per_s"] > 0 and out["env_samples_per_s"] > 0
-    assert out["ratio"] == pytest.approx(out["env_samples_per_s"] / out["physics_samples_per_s"], rel=1e-3)
+    # the rates are rounded to 0.1 sample/s: a slow backend's ratio of them is that much less exact
+    rounding = 1e-3 + 0.06 / out["env_samples_per_s"] + 0.06 / out["physics_samples_per_s"]
+    assert out["ratio"] == pytest.approx(out["env_samples_per_s"] / out["physics_samples_per_s"], rel=rounding)
     if sim_backend == "mujoco_cpu":  # the stock mujoco.rollout reference exists for the C engine only
         assert out["rollout_samples_per_s"] > 0
         assert out["env_over_rollout"] == pytest.approx(out["env_samples_per_s"] / out["rollout_samples_per_s"],
