@@ -19,6 +19,7 @@ from pathlib import Path
 import yaml
 
 from padl.control.parser import CommandParser, make_backend
+from padl.eval.commands import refusal_kind
 
 DEFAULT_FILE = Path(__file__).resolve().parents[1] / "padl" / "control" / "data" / "command_eval.yaml"
 
@@ -48,16 +49,6 @@ def evaluate(path: Path, backend: str) -> tuple[dict, list[str]]:
     n = len(data["commands"])
     return {"backend": backend, "commands": n, **{f"{k}_accuracy": round(v / n, 4) for k, v in hits.items()},
             "understood": round(understood / n, 4)}, misses
-
-
-def refusal_kind(parsed) -> str:
-    """What the parser made of a command it should not take as a task: skill, unsupported,
-    ambiguous, unclear, or task (it took it as a task: wrong)."""
-    if parsed.task == "skill":
-        return "skill"
-    if parsed.understood:
-        return "task"
-    return parsed.refusal
 
 
 def evaluate_refusals(parser: CommandParser, commands: list[dict], backend: str) -> tuple[dict, list[str]]:

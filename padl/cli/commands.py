@@ -272,15 +272,15 @@ def _cmd_eval_coverage(args: argparse.Namespace) -> None:
     import torch
 
     from padl.eval.coverage import evaluate_coverage
-    from padl.eval.plots import plot_coverage
+    from padl.eval.plots import check_png, plot_coverage
 
     torch.set_num_threads(1)
     if (args.checkpoint is None) == (args.compare is None):
         raise PadlError("give --checkpoint DIR or --compare DIR [DIR ...]")
     if args.compare is None and (args.embeddings or args.labels):
         raise PadlError("--embeddings and --labels go with --compare")
-    if args.plot and not args.plot.lower().endswith(".png"):
-        raise PadlError(f"{args.plot}: plots are written as .png")
+    if args.plot:
+        check_png(args.plot)
     runs = ([(Path(args.checkpoint), _path(args.embedding), Path(args.checkpoint).name)] if args.checkpoint
             else _compare_args(args))
     dataset = _path(args.dataset)
@@ -300,11 +300,11 @@ def _cmd_eval_interpolate(args: argparse.Namespace) -> None:
     import torch
 
     from padl.eval.interpolate import evaluate_interpolation
-    from padl.eval.plots import plot_interpolation
+    from padl.eval.plots import check_png, plot_interpolation
 
     torch.set_num_threads(1)
-    if args.plot and not args.plot.lower().endswith(".png"):
-        raise PadlError(f"{args.plot}: plots are written as .png")
+    if args.plot:
+        check_png(args.plot)
     result = evaluate_interpolation(Path(args.checkpoint), args.text_from, args.text_to, args.steps, args.episodes,
                                     _path(args.embedding), args.seed, args.control_steps, backend=args.backend,
                                     device=resolve_device(args.device))

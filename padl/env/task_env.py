@@ -208,12 +208,11 @@ class TaskEnv:
         task_reward, success = self.task.reward(state), self.task.success(state)
         track = (self.tracking_reward(state, clips, self.steps) if self.compute_tracking
                  else torch.zeros_like(task_reward))
+        pre_reset = self._policy_obs(next_obs, state)
         if void:
             task_reward = torch.where(unstable, torch.zeros_like(task_reward), task_reward)
             track = torch.where(unstable, torch.zeros_like(track), track)
             success = success & ~unstable
-        pre_reset = self._policy_obs(next_obs, state)
-        if void:
             pre_reset = torch.where(unstable[:, None], torch.zeros_like(pre_reset), pre_reset)
         done = terminated | truncated
         obs, char_obs = pre_reset, next_obs

@@ -75,6 +75,16 @@ def read_cases(path: Path) -> tuple[list[CommandCase], list[str] | None]:
     return cases, list(objects) if isinstance(objects, list) else None
 
 
+def refusal_kind(parsed) -> str:
+    """What the parser made of a command it should not take as a task: skill, unsupported,
+    ambiguous, unclear, or task (it took it as a task: wrong)."""
+    if parsed.task == "skill":
+        return "skill"
+    if parsed.understood:
+        return "task"
+    return parsed.refusal
+
+
 def _reading(parser: CommandParser, case: CommandCase, plans: dict) -> tuple[str, str]:
     """(task, object) the parser reads for one case."""
     if case.kind == "plan":
@@ -86,8 +96,7 @@ def _reading(parser: CommandParser, case: CommandCase, plans: dict) -> tuple[str
         return steps[case.step].task, steps[case.step].object or NONE
     got = parser.parse(case.command)
     if case.kind == "refusal":
-        kind = "skill" if got.task == "skill" else "task" if got.understood else got.refusal
-        return kind, NONE
+        return refusal_kind(got), NONE
     return got.task, got.object or NONE
 
 

@@ -16,10 +16,16 @@ def _figure(width: float = 5.0, height: float = 3.4):
     return plt, *plt.subplots(figsize=(width, height), dpi=100)
 
 
-def _save(plt, fig, out: Path) -> Path:
+def check_png(out: Path | str) -> Path:
+    """`out` as a plot's path: it must end in .png (checked before any measuring starts)."""
     out = Path(out)
     if out.suffix.lower() != ".png":
         raise PadlError(f"{out}: plots are written as .png")
+    return out
+
+
+def _save(plt, fig, out: Path) -> Path:
+    out = check_png(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
     fig.tight_layout()

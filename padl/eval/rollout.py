@@ -12,6 +12,7 @@ from torch import Tensor
 
 from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.character.observation import observation_indices, observe_state
+from padl.character.rotations import heading_angle
 from padl.env.actions import action_to_pd_targets, make_action_mapping
 from padl.errors import PadlError
 from padl.rl.normalizer import RunningNormalizer
@@ -72,7 +73,8 @@ def roll_out(loaded: LoadedPolicy, qpos: Tensor, qvel: Tensor, latents: Tensor, 
             records["char_obs"].append(char)
             records["root_pos"].append(state.root_pos.float().clone())
             records["root_vel"].append(state.root_lin_vel.float().clone())
-            records["heading"].append(_heading(state.root_quat.float()))
+            yaw = heading_angle(state.root_quat.float())
+            records["heading"].append(torch.stack((torch.cos(yaw), torch.sin(yaw)), dim=-1))
             return char
 
         char = record(sim.get_state())
@@ -104,10 +106,3 @@ def clip_first_frames(library, clips: Tensor) -> tuple[Tensor, Tensor]:
     state.qpos[:, 2] += library.frame_depth[library.start[clips]]
     return state.qpos, state.qvel
 
-
-def _heading(quat: Tensor) -> Tensor:
-    """(N, 2) unit ground direction of each root's x axis."""
-    w, x, y, z = quat.unbind(-1)
-    fx, fy = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)
-    norm = torch.sqrt(fx * fx + fy * fy).clamp(min=1e-9)
-    return torch.stack((fx / norm, fy / norm), dim=-1)

@@ -54,11 +54,19 @@ def validate_clip(clip: Clip, name: str = "clip") -> None:
         raise PadlError(f"{name}: root quaternion of frame {bad} is not unit length (norm {norms[bad]:.4f})")
 
 
+def read_npy_header(f) -> tuple[tuple[int, ...], np.dtype]:
+    """(shape, dtype) the .npy header at the file position of `f` declares (nothing allocated)."""
+    from numpy.lib import format as npy_format
+
+    version = npy_format.read_magic(f)
+    read = npy_format.read_array_header_1_0 if version == (1, 0) else npy_format.read_array_header_2_0
+    shape, _, dtype = read(f)
+    return shape, dtype
+
+
 def _check_declared_sizes(path: Path) -> None:
     """Refuse an .npz whose arrays declare more data than the archive holds (a header may claim
     any shape: numpy would allocate it before reading), before anything is allocated."""
-    from numpy.lib import format as npy_format
-
     if not zipfile.is_zipfile(path):
         return  # np.load refuses it below
     with zipfile.ZipFile(path) as archive:
@@ -66,9 +74,7 @@ def _check_declared_sizes(path: Path) -> None:
             if not info.filename.endswith(".npy"):
                 continue
             with archive.open(info) as f:
-                version = npy_format.read_magic(f)
-                read = npy_format.read_array_header_1_0 if version == (1, 0) else npy_format.read_array_header_2_0
-                shape, _, dtype = read(f)
+                shape, dtype = read_npy_header(f)
             declared = int(np.prod(shape, dtype=np.float64)) * max(dtype.itemsize, 1)
             if declared > info.file_size:
                 raise PadlError(f"{path}: {info.filename} declares {shape} but holds {info.file_size} bytes")

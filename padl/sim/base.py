@@ -168,6 +168,20 @@ class Simulator(ABC):
     def _step_physics_only(self, pd_targets: Tensor) -> None: ...
 
 
+def check_sim_config(config: SimConfig) -> None:
+    """What every backend needs of its config."""
+    if config.num_envs < 1:
+        raise ValueError("num_envs must be at least 1")
+    if config.substeps < 1:
+        raise ValueError("substeps must be at least 1")
+
+
+def check_character_first(layout: CharacterLayout) -> None:
+    """The character's bodies come first in the model, in padl order (read-outs slice them so)."""
+    if not np.array_equal(layout.body_ids, np.arange(1, 1 + len(layout.body_names))):
+        raise ValueError("character bodies must come first in the model, in padl order")
+
+
 def _check_shape(name: str, t: Tensor, shape: tuple[int, ...]) -> None:
     if tuple(t.shape) != shape:
         raise PadlError(f"{name} must have shape {shape}, got {tuple(t.shape)}")

@@ -41,7 +41,7 @@ from torch import Tensor
 
 from padl.character.layout import BODY_NAMES, QPOS_SIZE, default_qpos, layout_from_model
 from padl.errors import PadlError
-from padl.sim.base import SimConfig, SimState, Simulator
+from padl.sim.base import SimConfig, SimState, Simulator, check_character_first, check_sim_config
 from padl.sim.scene import SceneConfig, block_body_name, build_scene_model
 
 IMPLS = ("jax", "warp")
@@ -104,10 +104,7 @@ def _quat_rotate(jnp, q, v):
 class MjxSimulator(Simulator):
     def __init__(self, config: SimConfig, scene: SceneConfig | None = None):
         scene = scene or SceneConfig()
-        if config.num_envs < 1:
-            raise ValueError("num_envs must be at least 1")
-        if config.substeps < 1:
-            raise ValueError("substeps must be at least 1")
+        check_sim_config(config)
         if config.impl not in IMPLS:
             raise PadlError(f"sim.impl must be one of {', '.join(IMPLS)}, got {config.impl!r}")
         jax, mjx, precision = _import_jax(config)
@@ -119,8 +116,7 @@ class MjxSimulator(Simulator):
         self.model = build_scene_model(scene)  # the C model: renderers and `full_qpos` users read it
         self.mjx_model = mm = build_scene_model(scene, mjx_compatible=config.impl == "jax")
         self.layout = layout_from_model(mm)
-        if not np.array_equal(self.layout.body_ids, np.arange(1, 1 + len(BODY_NAMES))):
-            raise ValueError("character bodies must come first in the model, in padl order")
+        check_character_first(self.layout)
         self.num_envs = n = config.num_envs
         self.substeps = config.substeps
         self.control_dt = float(mm.opt.timestep) * config.substeps
@@ -134,6 +130,9 @@ class MjxSimulator(Simulator):
         obj_v = [int(mm.jnt_dofadr[mm.joint(block_body_name(c)).id]) for c in self.object_names]
         self._obj_qpos_idx = np.asarray(obj_q, dtype=np.int64).reshape(-1, 1) + np.arange(7)  # (K,7)
         self._obj_qvel_idx = np.asarray(obj_v, dtype=np.int64).reshape(-1, 1) + np.arange(6)  # (K,6)
+        # the same as torch indices into a read-out row's qpos / qvel, for `_read_state`
+        self._obj_q_cols = torch.as_tensor(self._obj_qpos_idx.reshape(-1))
+        self._obj_v_cols = torch.as_tensor(self._obj_qvel_idx.reshape(-1))
 
         try:
             if config.impl == "warp":
@@ -163,9 +162,9 @@ class MjxSimulator(Simulator):
         """`tree` with every floating-point array in this simulator's precision."""
         jnp = self._jnp
 
-        def leaf(x):
-            if isinstance(x, (np.ndarray, self._jax.Array)) and jnp.issubdtype(x.dtype, jnp.floating):
-                return jnp.asarray(x, dtype=self.dtype) if isinstance(x, self._jax.Array) else x
+        def leaf(x):  # the device arrays only: numpy leaves are MJX's static model data
+            if isinstance(x, self._jax.Array) and jnp.issubdtype(x.dtype, jnp.floating):
+                return jnp.asarray(x, dtype=self.dtype)
             return x
 
         return self._jax.tree_util.tree_map(leaf, tree)
@@ -326,8 +325,7 @@ class MjxSimulator(Simulator):
             cols[key] = buf[:, at : at + w]
             at += w
         qpos, qvel = cols["qpos"], cols["qvel"]
-        qi, vi = torch.as_tensor(self._obj_qpos_idx), torch.as_tensor(self._obj_qvel_idx)
-        object_qpos, object_qvel = qpos[:, qi.reshape(-1)].reshape(n, k, 7), qvel[:, vi.reshape(-1)].reshape(n, k, 6)
+        object_qpos, object_qvel = qpos[:, self._obj_q_cols].reshape(n, k, 7), qvel[:, self._obj_v_cols].reshape(n, k, 6)
         return SimState(
             root_pos=qpos[:, 0:3], root_quat=qpos[:, 3:7], root_lin_vel=qvel[:, 0:3], root_ang_vel=cols["ang"],
             dof_pos=qpos[:, 7:QPOS_SIZE], dof_vel=qvel[:, 6 : QPOS_SIZE - 1],

@@ -36,7 +36,7 @@ from torch import Tensor
 
 from padl.character.layout import BODY_NAMES, QPOS_SIZE, default_qpos, layout_from_model
 from padl.character.rotations import quat_rotate
-from padl.sim.base import SimConfig, SimState, Simulator
+from padl.sim.base import SimConfig, SimState, Simulator, check_character_first, check_sim_config
 from padl.sim.batch_kinematics import BatchKinematics
 from padl.sim.scene import SceneConfig, block_body_name, build_scene_model
 from padl.sim.spin_pool import SpinPool
@@ -48,16 +48,11 @@ _RESET_TIME = 1.0  # seconds on an environment's clock after a reset (a physics 
 class MujocoCpuSimulator(Simulator):
     def __init__(self, config: SimConfig, scene: SceneConfig | None = None, kinematics_batch: int = 128):
         scene = scene or SceneConfig()
-        if config.num_envs < 1:
-            raise ValueError("num_envs must be at least 1")
-        if config.substeps < 1:
-            raise ValueError("substeps must be at least 1")
+        check_sim_config(config)
         self.config = config
         self.model = m = build_scene_model(scene)
         self.layout = layout_from_model(m)
-        ids = self.layout.body_ids
-        if not np.array_equal(ids, np.arange(1, 1 + len(BODY_NAMES))):
-            raise ValueError("character bodies must come first in the model, in padl order")
+        check_character_first(self.layout)
         self.num_envs = n = config.num_envs
         self.substeps = config.substeps
         self.control_dt = float(m.opt.timestep) * config.substeps

@@ -15,12 +15,11 @@ import pickle
 from pathlib import Path
 
 import numpy as np
-import numpy.lib.format as npy_format
 import torch
 
 from padl.character.layout import BODY_NAMES, JOINT_GROUPS
 from padl.errors import PadlError
-from padl.motion.clip import Clip
+from padl.motion.clip import Clip, read_npy_header
 from padl.motion.importers.common import check_qpos, ground, hinges_from_joint_rotations
 
 _ALLOWED = {
@@ -54,11 +53,7 @@ def restricted_load_npy(path: Path) -> object:
     """Load a .npy file holding one pickled object, with the restricted unpickler."""
     try:
         with open(path, "rb") as f:
-            version = npy_format.read_magic(f)
-            if version == (1, 0):
-                shape, _, dtype = npy_format.read_array_header_1_0(f)
-            else:
-                shape, _, dtype = npy_format.read_array_header_2_0(f)
+            _, dtype = read_npy_header(f)
             if dtype.hasobject:
                 obj = RestrictedUnpickler(io.BytesIO(f.read())).load()
             else:
