@@ -54,8 +54,15 @@ def build_batch_kinematics_model(copies: int, contacts: bool = False) -> mujoco.
             child.delete(element)
         for k, (body, offset) in enumerate(KEY_POINTS):
             child.body(body).add_site(name=f"key{k}", pos=list(offset))
-        for g in child.geoms:  # never each other, the floor as in the character's model
-            g.contype, g.conaffinity = 0, int(touches_floor.get(g.name, False))
+        if contacts:
+            for g in child.geoms:  # never each other, the floor as in the character's model
+                g.contype, g.conaffinity = 0, int(touches_floor.get(g.name, False))
+        else:  # poses only: no geoms to place (mj_kinematics' share of them is about a fifth)
+            for g in list(child.geoms):
+                child.delete(g)
+            for b in child.bodies:
+                if b.name != "world":
+                    b.explicitinertial, b.mass, b.inertia = True, 1.0, [1.0, 1.0, 1.0]
         spec.worldbody.add_frame().attach_body(child.body("pelvis"), p, "")
 
         def frame_axes(obj: str, ref: str) -> None:

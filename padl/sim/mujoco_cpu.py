@@ -1,15 +1,18 @@
 """C MuJoCo backend.
 
-Physics: every control step, `threads` MuJoCo rollouts (one per thread, each
-over a contiguous share of the environments) step their environments
-`substeps` times in C, reading and writing whole state arrays, so no Python
-runs per environment or per substep (`padl.sim.spin_pool` runs the shares).
+Physics: every control step, `threads` threads take chunks of environments in turn
+(about four chunks per thread, so that uneven contact work evens out, as
+`mujoco.rollout`'s own thread pool does); one `mujoco.rollout` call steps a
+chunk `substeps` times in C, reading and writing whole state arrays, so no
+Python runs per environment or per substep (`padl.sim.spin_pool` runs the
+threads).
 
-Body poses and the character observation: after the rollouts, the calling
-thread computes them for every environment with a kinematics-only model
-holding copies of the character, one C call per `kinematics_batch`
-environments (`padl.sim.batch_kinematics`), straight into a float32 read-out
-buffer that `get_state` copies once and hands out as views.
+Body poses and the character observation: right after stepping a chunk, the
+same thread computes them for the chunk's environments with its own
+kinematics-only model holding copies of the character, in one C call
+(`padl.sim.batch_kinematics`), straight into a float32 read-out buffer that
+`get_state` copies once and hands out as views. Every field is bitwise the
+same whatever the threads and chunks.
 
 Contacts: the model's contact sensors, evaluated by MuJoCo at the start of the
 last substep; for a freshly reset environment, at its reset state by the small
@@ -27,6 +30,7 @@ not advance by exactly one control step is reported in `SimState.unstable`
 from __future__ import annotations
 
 import os
+import threading
 
 import mujoco
 import numpy as np
@@ -46,7 +50,7 @@ _RESET_TIME = 1.0  # seconds on an environment's clock after a reset (a physics 
 
 
 class MujocoCpuSimulator(Simulator):
-    def __init__(self, config: SimConfig, scene: SceneConfig | None = None, kinematics_batch: int = 128):
+    def __init__(self, config: SimConfig, scene: SceneConfig | None = None, chunk_size: int = 0):
         scene = scene or SceneConfig()
         check_sim_config(config)
         self.config = config
@@ -86,29 +90,32 @@ class MujocoCpuSimulator(Simulator):
         threads = config.threads or os.cpu_count() or 1
         self.threads = max(1, min(threads, n))
         self._pool = SpinPool(helpers=self.threads - 1)
-        bounds = np.linspace(0, n, self.threads + 1).round().astype(int)
-        self._shares = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
-        self._rollouts = [rollout.Rollout(nthread=0) for _ in self._shares]
-        self._thread_datas = [[mujoco.MjData(m)] for _ in self._shares]
+        # chunks of environments the threads take in turn (about four per thread, so an uneven
+        # share of contacts evens out), each stepped by one rollout call and read out at once
+        size = max(1, min(chunk_size or -(-n // (4 * self.threads)), n))
+        self._chunks = [slice(a, min(a + size, n)) for a in range(0, n, size)]
+        self._rollouts = [rollout.Rollout(nthread=0) for _ in range(self.threads)]
+        self._thread_datas = [[mujoco.MjData(m)] for _ in range(self.threads)]
         self._models = [m] * n
-        self._jobs = [self._share_job(i) for i in range(len(self._shares))]
+        self._next_chunk = iter(())
+        self._chunk_lock = threading.Lock()
+        self._read_out = False
 
         self._state = np.repeat(self._template[None], n, axis=0)
         self._ctrl = np.zeros((n, self.substeps, m.nu))
         self._out_state = np.zeros((n, self.substeps, self._nstate))
         self._out_sensors = np.zeros((n, self.substeps, m.nsensordata))
         self._unstable = np.zeros(n, dtype=bool)
-        self._last_clock = np.zeros(n)  # each environment's clock before the last step
 
-        # one kinematics model for the read-out after a step, a small one (with floor contacts)
-        # for the few environments a reset touches
-        self._kinematics = BatchKinematics(max(1, min(kinematics_batch, n)))
+        # one kinematics model per thread for its chunks' read-outs, a small one (with floor
+        # contacts) for the few environments a reset touches
+        self._kinematics = [BatchKinematics(size) for _ in range(self.threads)]
         self._reset_kinematics = BatchKinematics(max(1, min(8, n)), contacts=True)
         # One float32 read-out row per environment, filled after each step:
         # [qpos | qvel | body pos | body quat | root angular velocity | character observation | contacts |
         #  blocks' world angular velocity].
         # get_state copies it once and hands out views.
-        nb, no = len(BODY_NAMES), self._reset_kinematics.obs_size
+        nb, no = len(BODY_NAMES), self._kinematics[0].obs_size
         widths = {"qpos": m.nq, "qvel": m.nv, "xpos": 3 * nb, "xquat": 4 * nb, "ang": 3, "obs": no, "contact": nb,
                   "obj_ang": 3 * self.num_objects}
         self._cols, at = {}, 0
@@ -117,8 +124,10 @@ class MujocoCpuSimulator(Simulator):
             at += w
         self._readout = np.zeros((n, at), dtype=np.float32)
         self._readout_block_views = self._readout_views(self._readout)
-        if not all(np.shares_memory(v, self._readout) for v in self._readout_block_views):
+        self._chunk_views = [self._readout_views(self._readout[c]) for c in self._chunks]
+        if not all(np.shares_memory(v, self._readout) for views in self._chunk_views for v in views):
             raise RuntimeError("read-out views must share the buffer")
+        self._jobs = [self._thread_job(i) for i in range(self.threads)]
         self._no_objects = (np.zeros((n, 0, 3), np.float32), np.zeros((n, 0, 4), np.float32),
                             np.zeros((n, 0, 3), np.float32), np.zeros((n, 0, 3), np.float32))
 
@@ -126,33 +135,38 @@ class MujocoCpuSimulator(Simulator):
         self.reset(torch.arange(n), standing, torch.zeros(n, QPOS_SIZE - 1, dtype=torch.float64))
 
     # --- stepping -------------------------------------------------------------
-    # The threads only step (GIL-free C); the read-out of all environments follows in
-    # one pass on the calling thread. Against each thread reading out its own share
-    # (in-process A/B on 2 vCPUs): 0.2-0.3 ms faster per step in one harness, equal
-    # within noise in the benchmark's loop; kept as the simpler of the two.
-    def _share_job(self, i: int):
-        share, nstep = self._shares[i], self.substeps
+    # Each thread takes chunks until none is left: one GIL-free rollout call steps the
+    # chunk, and (on a full step) the chunk's read-out follows on the same thread while
+    # the others go on stepping.
+    def _thread_job(self, i: int):
+        runner, datas, kinematics, nstep = self._rollouts[i], self._thread_datas[i], self._kinematics[i], self.substeps
+        tolerance = 0.5 * self.model.opt.timestep
 
         def job() -> None:
-            self._rollouts[i].rollout(
-                self._models[share], self._thread_datas[i], self._state[share], self._ctrl[share],
-                nstep=nstep, skip_checks=True, state=self._out_state[share], sensordata=self._out_sensors[share],
-            )
-            self._last_clock[share] = self._state[share, 0]
-            self._state[share] = self._out_state[share, -1]
+            while True:
+                with self._chunk_lock:
+                    k = next(self._next_chunk, None)
+                if k is None:
+                    return
+                c = self._chunks[k]
+                clock = self._state[c, 0].copy()
+                runner.rollout(self._models[c], datas, self._state[c], self._ctrl[c], nstep=nstep, skip_checks=True,
+                               state=self._out_state[c], sensordata=self._out_sensors[c])
+                self._state[c] = self._out_state[c, -1]
+                if self._read_out:
+                    # a restart sets the clock back to 0; a rollout that stopped early on another warning
+                    # leaves it short: either way the step did not advance by one control step
+                    self._unstable[c] = np.abs(self._state[c, 0] - clock - self.control_dt) > tolerance
+                    self._fill_readout(self._state[c], self._readout[c], self._chunk_views[k], kinematics,
+                                       sensors=self._out_sensors[c, -1])
 
         return job
 
     def _advance(self, pd_targets: Tensor, read_out: bool) -> None:
         self._ctrl[:, :, : self.layout.num_dofs] = _numpy(pd_targets)[:, None, :]
+        self._read_out = read_out
+        self._next_chunk = iter(range(len(self._chunks)))
         self._pool.run(self._jobs)
-        if read_out:
-            # a restart sets the clock back to 0; a rollout that stopped early on another warning
-            # leaves it short: either way the step did not advance by one control step
-            advanced = self._state[:, 0] - self._last_clock
-            self._unstable[:] = np.abs(advanced - self.control_dt) > 0.5 * self.model.opt.timestep
-            self._fill_readout(self._state, self._readout, self._readout_block_views, self._kinematics,
-                               sensors=self._out_sensors[:, -1])
 
     def _step(self, pd_targets: Tensor) -> None:
         self._advance(pd_targets, read_out=True)

@@ -62,6 +62,33 @@ def test_step_is_deterministic_across_instances_and_thread_counts():
     assert ra[-1, :, 7:38].abs().max() > 0.05  # the random targets really moved the joints
 
 
+def test_chunked_stepping_and_read_out_match_one_thread_bitwise():
+    """Uneven chunks taken by two threads, each reading its chunks out as it goes: every field of
+    the state equals one thread's, bit for bit, with a block in the scene and environments
+    falling onto the floor."""
+    from padl.sim.mujoco_cpu import MujocoCpuSimulator
+
+    scene = SceneConfig(blocks=[BlockConfig("red", (0.6, 0.0))])
+    one = MujocoCpuSimulator(SimConfig(num_envs=7, threads=1), scene)
+    chunked = MujocoCpuSimulator(SimConfig(num_envs=7, threads=2), scene, chunk_size=3)
+    assert [(c.start, c.stop) for c in chunked._chunks] == [(0, 3), (3, 6), (6, 7)]
+    g = torch.Generator().manual_seed(5)
+    contacts = 0
+    try:
+        for _ in range(45):
+            targets = 0.8 * torch.randn(7, 31, generator=g)
+            one.step(targets)
+            chunked.step(targets)
+            a, b = one.get_state(), chunked.get_state()
+            for field in a.__dataclass_fields__:
+                assert torch.equal(getattr(a, field), getattr(b, field)), field
+            contacts += int(a.body_contact.sum())
+    finally:
+        one.close()
+        chunked.close()
+    assert contacts > 0
+
+
 def test_reset_restarts_an_environment_exactly():
     with make_simulator(SimConfig(num_envs=3)) as sim:
         first = _run(sim, 20, seed=5)
