@@ -7,7 +7,7 @@
 # made by `make gpu-wheels` on a machine with network), then writes JSON lines to
 # OUT_DIR/scale.jsonl: physics and training samples/s of mujoco_cpu on all cores with the CUDA
 # learner (cpu and paper presets), and of the mjx backend at 1024, 4096 and 8192 environments
-# (physics, then training with both presets); then, with the minutes left of BUDGET_S (default 420), it
+# (physics, then training with both presets; MuJoCo Warp's physics too where warp-lang is installed); then, with the minutes left of BUDGET_S (default 420), it
 # continues training the shipped strike policy on the GPU learner and writes its slim export
 # and its evaluation under the standard conditions to OUT_DIR.
 set -uo pipefail
@@ -48,6 +48,13 @@ for n in 1024 4096 8192; do
   timeout $(( $(left) > 60 ? 120 : 1 )) $PY -m padl bench sim --backend mjx --num-envs $n --seconds 5 --json \
     >>"$OUT/scale.jsonl" 2>>"$OUT/errors.log"
 done
+# MuJoCo Warp, where the machine's Python has warp-lang (its wheel is too big to carry)
+if $PY -c "import warp" 2>/dev/null; then
+  for n in 4096 8192; do
+    timeout $(( $(left) > 60 ? 120 : 1 )) $PY -m padl bench sim --backend mjx:warp --num-envs $n --seconds 5 --json \
+      >>"$OUT/scale.jsonl" 2>>"$OUT/errors.log"
+  done
+fi
 for preset in cpu paper; do
   timeout $(( $(left) > 60 ? 120 : 1 )) $PY -m padl bench train --backend mjx --device cuda --num-envs 4096 \
     --samples 1048576 --preset $preset --json >>"$OUT/scale.jsonl" 2>>"$OUT/errors.log"

@@ -8,18 +8,20 @@ os.environ.setdefault("MUJOCO_GL", "osmesa")
 torch.set_num_threads(1)
 
 
-def _has_jax() -> bool:
+def _has(module: str) -> bool:
     try:
-        import jax  # noqa: F401
+        __import__(module)
     except ImportError:
         return False
     return True
 
 
-@pytest.fixture(params=["mujoco_cpu", pytest.param("mjx", marks=pytest.mark.skipif(not _has_jax(), reason="no mjx extra"))])
+@pytest.fixture(params=["mujoco_cpu",
+                        pytest.param("mjx", marks=pytest.mark.skipif(not _has("jax"), reason="no mjx extra")),
+                        pytest.param("mjx:warp", marks=pytest.mark.skipif(not _has("warp"), reason="no warp extra"))])
 def sim_backend(request) -> str:
-    """Each physics backend in turn (environment tests run on both; mjx ones use 4 environments
-    of the block-free scene, so they share one compiled step)."""
+    """Each physics backend in turn (environment tests run on all three; mjx ones use 4
+    environments of the block-free scene where they can, so they share one compiled step)."""
     return request.param
 
 

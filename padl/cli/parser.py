@@ -75,7 +75,8 @@ class _Shared:
         self.dev = _flag("--device", default="cpu", help="where the networks run: cpu (default), cuda or cuda:N")
         self.thr = _flag("--threads", type=_threads, default=0, help="simulation threads (default 0: one per core)")
         self.phys = _flag("--backend", choices=list(BACKENDS), default="mujoco_cpu",
-                          help="physics: mujoco_cpu (C MuJoCo on CPU threads) or mjx (MJX on JAX's device)")
+                          help="physics: mujoco_cpu (C MuJoCo on CPU threads), mjx (MJX's JAX implementation on JAX's "
+                               "device) or mjx:warp (MJX's Warp implementation; needs the warp extra)")
 
 
 def _flag(*names, **kwargs) -> argparse.ArgumentParser:

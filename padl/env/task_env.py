@@ -229,10 +229,11 @@ class TaskEnv:
 def make_env(library: MotionLibrary, latents: Tensor, *, task: str = "skill", num_envs: int = 64, seed: int = 0,
              env: EnvConfig | None = None, goal: TaskConfig | None = None, tracking: TrackingConfig | None = None,
              clip_weights: dict[str, float] | None = None, threads: int = 0,
-             backend: str = "mujoco_cpu") -> tuple[Simulator, "TaskEnv"]:
+             backend: str = "mujoco_cpu", physics: dict | None = None) -> tuple[Simulator, "TaskEnv"]:
     """The simulator (with a target block when the task needs one; `threads` stepping threads,
     0 = one per core) and the task environment on it, `library` reweighted by `clip_weights`
-    (clip id -> weight, "*" for the others), on the physics `backend` (`padl.sim.BACKENDS`).
+    (clip id -> weight, "*" for the others), on the physics `backend` (`padl.sim.BACKENDS`) with
+    `physics`' other `padl.sim.SimConfig` fields (precision, buffer sizes).
     -> (sim, env); close `sim` when done."""
     from padl.sim import BlockConfig, SceneConfig, SimConfig, make_simulator
 
@@ -241,7 +242,7 @@ def make_env(library: MotionLibrary, latents: Tensor, *, task: str = "skill", nu
     if clip_weights is not None:
         library.reweight(clip_weights)
     scene = SceneConfig(blocks=[BlockConfig("red", (3.0, 0.0))] * task_obj.num_blocks)
-    sim = make_simulator(SimConfig(backend=backend, num_envs=num_envs, threads=threads), scene)
+    sim = make_simulator(SimConfig(backend=backend, num_envs=num_envs, threads=threads, **(physics or {})), scene)
     try:
         return sim, TaskEnv(sim, library, latents, env, generator, task_obj, tracking)
     except BaseException:

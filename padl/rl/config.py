@@ -5,7 +5,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 from padl.config import config_from_dict
 from padl.env.task_env import EnvConfig, TrackingConfig
@@ -49,6 +49,22 @@ class RewardConfig:
 
 
 @dataclass
+class PhysicsConfig:
+    """The physics settings a run may carry beside `--backend` and `--threads`: those of
+    `padl.sim.SimConfig` for the mjx backend (`mujoco_cpu` ignores them)."""
+
+    precision: str = "auto"  # float32 | float64 | auto (float64 for MJX's JAX implementation on a CPU)
+    naconmax: int = 0  # mjx:warp: contacts of all environments together (0: 64 per environment)
+    njmax: int = 0  # mjx:warp: constraint rows per environment (0: 256)
+
+    def __post_init__(self):
+        if self.precision not in ("auto", "float32", "float64"):
+            raise PadlError(f"sim.precision must be auto, float32 or float64, got {self.precision!r}")
+        if self.naconmax < 0 or self.njmax < 0:
+            raise PadlError("sim.naconmax and sim.njmax must be >= 0 (0: the default size)")
+
+
+@dataclass
 class TrainConfig:
     """Everything a `padl train` run is made of; saved as its config.yaml, read from recipes."""
 
@@ -67,6 +83,7 @@ class TrainConfig:
     network: NetworkConfig = field(default_factory=NetworkConfig)
     env: EnvConfig = field(default_factory=EnvConfig)
     goal: TaskConfig = field(default_factory=TaskConfig)
+    sim: PhysicsConfig = field(default_factory=PhysicsConfig)
 
     def __post_init__(self):
         if self.snapshot_samples < 0:
@@ -88,4 +105,4 @@ def make_run_env(cfg: TrainConfig, library, latents, num_envs: int | None = None
 
     return make_env(library, latents, task=cfg.task, num_envs=num_envs or cfg.num_envs,
                     seed=cfg.seed if seed is None else seed, env=cfg.env, goal=cfg.goal, tracking=cfg.tracking,
-                    clip_weights=cfg.clip_weights, threads=threads, backend=backend)
+                    clip_weights=cfg.clip_weights, threads=threads, backend=backend, physics=asdict(cfg.sim))

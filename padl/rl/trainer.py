@@ -155,34 +155,38 @@ def train(env: TaskEnv, cfg: TrainConfig, out: Path, progress: bool = True, resu
         else:
             save_run(where, trainer, metrics, history)
 
-    writer = SummaryWriter(log_dir=str(out / "tensorboard"), purge_step=first or None) if main else None
+    writer = None  # opened after the first iteration: a run that fails before it leaves no event file
     total = planned_samples(first, cfg.samples, env.num_envs * cfg.ppo.horizon * ranks.world_size)
     bar = tqdm(total=total, initial=first, unit="sample", desc=f"train {cfg.task}", disable=not (progress and main))
     stopping = _StopOnSignal()  # SIGTERM (a job's time limit) or Ctrl-C: finish the iteration, save, return
-    while trainer.samples < cfg.samples:
-        if rank0_decides(stopping.asked, ranks, trainer.device):
-            break
-        batch = trainer.rollout()  # torch on one thread while the simulator steps (see rollout)
-        with torch_threads(trainer.update_threads):
-            stats = trainer.update(batch)
-        row = trainer.history_row(batch, stats)
-        history.append(row)
-        for key, value in row.items():
-            if writer is not None and key != "samples" and value is not None:
-                writer.add_scalar(key, value, trainer.samples)
-        step = batch["reward"].numel() * ranks.world_size
-        bar.update(step)
-        if crossed_snapshot(trainer.samples, step, cfg.snapshot_samples):
-            save(snapshot_dir(out, trainer.samples), summary())
-        bar.set_postfix(r_skill=row["skill_reward"], r_task=row["task_reward"], lam=row["task_weight"],
-                        ep=row["episode_steps"], sps=int((trainer.samples - first) / (time.perf_counter() - start)))
-        if rank0_decides(time.perf_counter() - last_save > cfg.checkpoint_s, ranks, trainer.device):
-            save(out, summary())
-            last_save = time.perf_counter()
-    stopping.restore()
-    bar.close()
-    if writer is not None:
-        writer.close()
+    try:  # an error mid-run still closes the bar first, so the error line comes last
+        while trainer.samples < cfg.samples:
+            if rank0_decides(stopping.asked, ranks, trainer.device):
+                break
+            batch = trainer.rollout()  # torch on one thread while the simulator steps (see rollout)
+            with torch_threads(trainer.update_threads):
+                stats = trainer.update(batch)
+            row = trainer.history_row(batch, stats)
+            history.append(row)
+            if main and writer is None:
+                writer = SummaryWriter(log_dir=str(out / "tensorboard"), purge_step=first or None)
+            for key, value in row.items():
+                if writer is not None and key != "samples" and value is not None:
+                    writer.add_scalar(key, value, trainer.samples)
+            step = batch["reward"].numel() * ranks.world_size
+            bar.update(step)
+            if crossed_snapshot(trainer.samples, step, cfg.snapshot_samples):
+                save(snapshot_dir(out, trainer.samples), summary())
+            bar.set_postfix(r_skill=row["skill_reward"], r_task=row["task_reward"], lam=row["task_weight"],
+                            ep=row["episode_steps"], sps=int((trainer.samples - first) / (time.perf_counter() - start)))
+            if rank0_decides(time.perf_counter() - last_save > cfg.checkpoint_s, ranks, trainer.device):
+                save(out, summary())
+                last_save = time.perf_counter()
+    finally:
+        stopping.restore()
+        bar.close()
+        if writer is not None:
+            writer.close()
     metrics = summary()
     if ranks.active:
         metrics["world_size"] = ranks.world_size

@@ -1,9 +1,12 @@
 """Physics backends behind one interface (`Simulator`)."""
 
+import dataclasses
+
 from padl.sim.base import SimConfig, SimState, Simulator
 from padl.sim.scene import BlockConfig, SceneConfig
 
-BACKENDS = ("mujoco_cpu", "mjx")
+# "mjx:warp" names the mjx backend with MJX's Warp implementation (SimConfig.impl "warp")
+BACKENDS = ("mujoco_cpu", "mjx", "mjx:warp")
 
 
 def make_simulator(config: SimConfig, scene: SceneConfig | None = None) -> Simulator:
@@ -14,9 +17,11 @@ def make_simulator(config: SimConfig, scene: SceneConfig | None = None) -> Simul
         from padl.sim.mujoco_cpu import MujocoCpuSimulator
 
         return MujocoCpuSimulator(config, scene)
-    if config.backend == "mjx":
+    if config.backend in ("mjx", "mjx:warp"):
         from padl.sim.mjx import MjxSimulator
 
+        if config.backend == "mjx:warp":
+            config = dataclasses.replace(config, backend="mjx", impl="warp")
         return MjxSimulator(config, scene)
     raise PadlError(f"unknown simulator backend {config.backend!r} (known: {', '.join(BACKENDS)})")
 

@@ -25,16 +25,18 @@ class SimConfig:
     one control step is `substeps` physics steps (4 -> 30 Hz). Simulators draw no
     random numbers: the same resets and targets give bitwise the same states."""
 
-    backend: str = "mujoco_cpu"  # mujoco_cpu | mjx
+    backend: str = "mujoco_cpu"  # mujoco_cpu | mjx | mjx:warp (mjx with impl warp)
     num_envs: int = 64
     substeps: int = 4
     threads: int = 0  # mujoco_cpu: stepping threads, 0 = one per CPU core
     # mjx only
-    impl: str = "jax"  # MJX's implementation: jax (MuJoCo's JAX code) or warp (needs mujoco-warp)
-    precision: str = "auto"  # float32 | float64 | auto: float64 on JAX's CPU device, float32 on GPUs
+    impl: str = "jax"  # MJX's implementation: jax (MuJoCo's JAX code) or warp (MuJoCo Warp; needs warp-lang)
+    # float32 | float64 | auto: float64 for the JAX implementation on JAX's CPU device, else float32
+    # (the Warp implementation computes in float32 only)
+    precision: str = "auto"
     compile_cache: str = ""  # JAX's persistent compilation cache; "" = $PADL_CACHE_DIR/jax or ~/.cache/padl/jax
-    naconmax: int = 0  # warp: contact buffer size (0: MJX's default)
-    njmax: int = 0  # warp: constraint buffer size (0: MJX's default)
+    naconmax: int = 0  # warp: contacts of all environments together (0: 64 per environment)
+    njmax: int = 0  # warp: constraint rows per environment (0: 256)
     state_device: str = "cpu"  # where `get_state` hands the states to torch ("": JAX's own device, no copy)
 
 

@@ -1,5 +1,5 @@
 """MJX backend: every environment batched on one JAX device (MuJoCo's own JAX implementation,
-or its Warp implementation where `mujoco-warp` is installed; `SimConfig.impl`).
+or MuJoCo Warp where `warp-lang` is installed; `SimConfig.impl`).
 
 One jitted function advances all environments by one control step: `substeps` physics
 steps in a `lax.fori_loop`, vmapped over the environments, then the read-out (body poses
@@ -25,6 +25,12 @@ Exactness against `mujoco_cpu` (the JAX implementation):
   distance, evaluated, as the sensors are, at the start of the last substep.
 - Instability. As C MuJoCo does, an environment whose acceleration turns non-finite or
   larger than 1e10 restarts from the model's default state; `SimState.unstable` reports it.
+
+The Warp implementation (`impl: warp`, float32 only) steps the model as it is, with MuJoCo
+Warp's own `mjx.step` (which drops clamped servos' -kv as C MuJoCo does), its contact sensors
+(the floor contact flags, as mujoco_cpu's) and the shield's cylinder. Its contact and
+constraint buffers have fixed sizes (`SimConfig.naconmax`, `SimConfig.njmax`); MuJoCo Warp
+drops what does not fit and sets overflow bits, which `get_state` turns into an error.
 """
 
 from __future__ import annotations
@@ -46,6 +52,15 @@ from padl.sim.scene import SceneConfig, block_body_name, build_scene_model
 
 IMPLS = ("jax", "warp")
 _MAX_ACC = 1e10  # C MuJoCo's mjMAXVAL: a larger acceleration restarts the environment
+# MuJoCo Warp's overflow bits (mujoco_warp OverflowType) for buffers sized by SimConfig:
+# constraints beyond njmax (NEFC, NJMAX_NNZ) and contacts beyond naconmax (BROADPHASE, NARROWPHASE)
+_NJMAX_OVERFLOWS = (1 << 0) | (1 << 1)
+_NACONMAX_OVERFLOWS = (1 << 2) | (1 << 3)
+_BUFFER_OVERFLOWS = _NJMAX_OVERFLOWS | _NACONMAX_OVERFLOWS
+# default buffer sizes: C MuJoCo counts at most 32 contacts and 116 constraint rows for this character
+# thrown onto the floor under random targets (64 starts x 120 substeps); twice that
+_NACON_PER_ENV = 64  # contacts, per environment (MJX's naconmax counts all environments together)
+_NJ_PER_ENV = 256  # constraint rows of each environment (MJX's njmax)
 
 
 def default_compile_cache() -> Path:
@@ -63,10 +78,12 @@ def _import_jax(config: SimConfig):
     except ImportError as e:
         raise PadlError(f"the mjx backend needs the mjx extra (pip install 'padl[mjx]'): {e}") from None
     precision = config.precision
-    if precision == "auto":
-        precision = "float64" if jax.default_backend() == "cpu" else "float32"
+    if precision == "auto":  # MJX's Warp implementation computes in float32 only
+        precision = "float64" if jax.default_backend() == "cpu" and config.impl == "jax" else "float32"
     if precision not in ("float32", "float64"):
         raise PadlError(f"sim.precision must be auto, float32 or float64, got {config.precision!r}")
+    if precision == "float64" and config.impl == "warp":
+        raise PadlError("sim.impl warp computes in float32 only: set sim.precision to float32 or auto")
     if precision == "float64":
         jax.config.update("jax_enable_x64", True)  # process-wide: float32 trees are cast explicitly below
     cache = Path(config.compile_cache) if config.compile_cache else default_compile_cache()
@@ -77,6 +94,15 @@ def _import_jax(config: SimConfig):
     except OSError:
         pass  # no writable cache: every run compiles
     return jax, mjx, precision
+
+
+def _quiet_warp() -> None:
+    """Warp imported, with its banner and module-load lines kept off stdout (`--json` output)."""
+    try:
+        import warp
+    except ImportError as e:
+        raise PadlError(f"sim.impl warp needs the warp extra (pip install 'padl[warp]'): {e}") from None
+    warp.config.log_level = warp.LOG_WARNING
 
 
 # --- pure functions (JAX) ----------------------------------------------------------------------
@@ -136,8 +162,13 @@ class MjxSimulator(Simulator):
 
         try:
             if config.impl == "warp":
+                _quiet_warp()
                 mx = mjx.put_model(mm, impl="warp")
-                d0 = mjx.make_data(mm, impl="warp", naconmax=config.naconmax or None, njmax=config.njmax or None)
+                # padl reads the overflow bits itself (`_check_buffers`): no kernel printing on stdout
+                mx = mx.replace(opt=mx.opt.replace(_impl=mx.opt._impl.replace(warn_overflow=0)))
+                d0 = mjx.make_data(mm, impl="warp", naconmax=config.naconmax or _NACON_PER_ENV * n,
+                                   njmax=config.njmax or _NJ_PER_ENV)
+                self._buffers = {"naconmax": d0._impl.naconmax, "njmax": d0._impl.njmax}
             else:
                 mx = mjx.put_model(mm)
                 d0 = mjx.make_data(mx)
@@ -152,7 +183,7 @@ class MjxSimulator(Simulator):
         self._step_fn, self._reset_fn = self._compile_functions()
 
         self._data = jax.vmap(lambda _: self._d0)(jnp.arange(n))
-        self._readout = None
+        self._readout = self._overflow = None
         self._unstable = jnp.zeros(n, dtype=bool)
         self._qpos0 = np.asarray(mm.qpos0, dtype=np.float64)
         standing = torch.as_tensor(default_qpos(), dtype=torch.float64).expand(n, QPOS_SIZE)
@@ -192,7 +223,11 @@ class MjxSimulator(Simulator):
         for the floor, the blocks and the world)."""
         body = m.geom_bodyid.astype(np.int64) - 1
         body[(body < 0) | (body >= len(BODY_NAMES))] = len(BODY_NAMES)
-        return {"floor": self._jnp.asarray(m.geom("floor").id), "geom_body": self._jnp.asarray(body)}
+        table = {"floor": self._jnp.asarray(m.geom("floor").id), "geom_body": self._jnp.asarray(body)}
+        if self.config.impl == "warp":  # the Warp implementation keeps the model's contact sensors
+            table["sensor_adr"] = self._jnp.asarray([int(m.sensor_adr[m.sensor(f"contact_{b}").id])
+                                                     for b in BODY_NAMES])
+        return table
 
     # --- the jitted functions --------------------------------------------------------------
     def _compile_functions(self):
@@ -222,8 +257,11 @@ class MjxSimulator(Simulator):
             return d, bad_before | bad
 
         def contacts(d, table):
-            """(B,) 1.0 where a character body touches the floor: one of its contacts with the floor
-            has negative distance (MJX's JAX implementation keeps a slot per candidate contact)."""
+            """(B,) 1.0 where a character body touches the floor: the Warp implementation's contact
+            sensors (as mujoco_cpu's), or, in the JAX implementation, one of the body's contacts with
+            the floor has negative distance (it keeps a slot per candidate contact)."""
+            if not exact:
+                return (d.sensordata[table["sensor_adr"]] > 0).astype(d.qpos.dtype)
             g1, g2 = d._impl.contact.geom[:, 0], d._impl.contact.geom[:, 1]
             with_floor = (g1 == table["floor"]) | (g2 == table["floor"])
             other = jnp.where(g1 == table["floor"], g2, g1)
@@ -251,7 +289,9 @@ class MjxSimulator(Simulator):
 
                 d, bad = jax.lax.fori_loop(0, substeps, body, (d, jnp.asarray(False)))
                 flags = contacts(d, table)
-                return d, read_out(mjx.kinematics(mx, d), flags), bad
+                # the Warp implementation's buffer overflows (bits that stay set); none in the JAX one
+                overflow = d._impl.overflow.reshape(-1)[0] & _BUFFER_OVERFLOWS if not exact else jnp.int32(0)
+                return d, read_out(mjx.kinematics(mx, d), flags), bad, overflow
 
             return one
 
@@ -263,8 +303,12 @@ class MjxSimulator(Simulator):
                 d = d.replace(qpos=jnp.where(hit, q.astype(d.qpos.dtype), d.qpos),
                               qvel=jnp.where(hit, v.astype(d.qvel.dtype), d.qvel),
                               qacc_warmstart=jnp.where(hit, jnp.zeros_like(d.qacc_warmstart), d.qacc_warmstart))
-                k = mjx.kinematics(mx, d)
-                flags = contacts(mjx.collision(mx, k), table)
+                if exact:
+                    k = mjx.kinematics(mx, d)
+                    flags = contacts(mjx.collision(mx, k), table)
+                else:  # the Warp implementation collides and evaluates sensors in a whole forward pass only
+                    k = mjx.forward(mx, d)
+                    flags = contacts(k, table)
                 return d, read_out(k, flags)
 
             return jax.vmap(one)(data, mask, qpos, qvel)
@@ -277,8 +321,21 @@ class MjxSimulator(Simulator):
         return self._jax.device_put(self._jnp.from_dlpack(t.detach().contiguous()), self.jax_device)
 
     def _advance(self, pd_targets: Tensor) -> None:
-        self._data, self._readout, self._unstable = self._step_fn(
+        self._data, self._readout, self._unstable, self._overflow = self._step_fn(
             self._mx, self._params, self._floor, self._d0, self._data, self._to_jax(pd_targets))
+
+    def _check_buffers(self) -> None:
+        """A clear error where the Warp implementation ran out of contact or constraint slots (it
+        would drop contacts or constraints and go on)."""
+        if self.config.impl != "warp" or self._overflow is None:
+            return
+        bits = int(np.bitwise_or.reduce(np.asarray(self._overflow)))
+        if bits & _NACONMAX_OVERFLOWS:
+            raise PadlError(f"mjx (warp): more contacts than the contact buffer holds (sim.naconmax = "
+                            f"{self._buffers['naconmax']}): raise sim.naconmax")
+        if bits & _NJMAX_OVERFLOWS:
+            raise PadlError(f"mjx (warp): more constraints than the constraint buffer holds (sim.njmax = "
+                            f"{self._buffers['njmax']}): raise sim.njmax")
 
     def _step(self, pd_targets: Tensor) -> None:
         self._advance(pd_targets)
@@ -317,6 +374,7 @@ class MjxSimulator(Simulator):
         self._unstable = self._unstable & ~jnp.asarray(mask)
 
     def _read_state(self) -> SimState:
+        self._check_buffers()
         m, n, nb, k = self.mjx_model, self.num_envs, len(BODY_NAMES), self.num_objects
         buf = torch.from_dlpack(self._readout).to(self.device)  # a no-op where JAX's device is that device
         cols, at = {}, 0

@@ -47,6 +47,7 @@ from padl.sim.spin_pool import SpinPool
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _RESET_TIME = 1.0  # seconds on an environment's clock after a reset (a physics restart sets it to 0)
+_RESET_CACHE_SIZE = 64  # reset states whose read-outs are kept
 
 
 class MujocoCpuSimulator(Simulator):
@@ -111,6 +112,7 @@ class MujocoCpuSimulator(Simulator):
         # contacts) for the few environments a reset touches
         self._kinematics = [BatchKinematics(size) for _ in range(self.threads)]
         self._reset_kinematics = BatchKinematics(max(1, min(8, n)), contacts=True)
+        self._reset_cache: dict[bytes, np.ndarray] = {}  # reset state bytes -> its read-out row
         # One float32 read-out row per environment, filled after each step:
         # [qpos | qvel | body pos | body quat | root angular velocity | character observation | contacts |
         #  blocks' world angular velocity].
@@ -218,9 +220,30 @@ class MujocoCpuSimulator(Simulator):
             rows[:, self._obj_v_cols] = _numpy(object_qvel).reshape(len(ids), -1)
         self._state[ids] = rows
         self._unstable[ids] = False
-        block = np.empty((len(ids), self._readout.shape[1]), dtype=self._readout.dtype)  # the reset rows' read-out
-        self._fill_readout(rows, block, self._readout_views(block), self._reset_kinematics)
-        self._readout[ids] = block
+        self._readout[ids] = self._reset_readout(rows)
+
+    def _reset_readout(self, rows: np.ndarray) -> np.ndarray:
+        """The read-out rows of reset states `rows` (M, nstate). A state reset to before (the
+        standing start, most often) takes its read-out from a small cache, keyed by the state's
+        bytes: the read-out is a function of the state alone."""
+        keys = [row.tobytes() for row in rows]
+        block = np.empty((len(rows), self._readout.shape[1]), dtype=self._readout.dtype)
+        miss = []
+        for i, key in enumerate(keys):
+            cached = self._reset_cache.get(key)
+            if cached is None:
+                miss.append(i)
+            else:
+                block[i] = cached
+        if miss:
+            fresh = np.empty((len(miss), block.shape[1]), dtype=block.dtype)
+            self._fill_readout(rows[miss], fresh, self._readout_views(fresh), self._reset_kinematics)
+            block[miss] = fresh
+            if len(self._reset_cache) + len(miss) > _RESET_CACHE_SIZE:
+                self._reset_cache.clear()
+            for i, row in zip(miss[:_RESET_CACHE_SIZE], fresh):
+                self._reset_cache[keys[i]] = row
+        return block
 
     def _read_state(self) -> SimState:
         # One private copy of the read-out; every field is a numpy view of it wrapped by

@@ -89,6 +89,28 @@ def test_chunked_stepping_and_read_out_match_one_thread_bitwise():
     assert contacts > 0
 
 
+def test_a_cached_reset_read_out_equals_a_fresh_one(rng):
+    """Resetting to a state reset to before takes its read-out from the cache: bitwise what a
+    fresh simulator computes for it."""
+    from tests.conftest import random_character_qpos
+
+    scene = SceneConfig(blocks=[BlockConfig("red", (0.6, 0.0))])
+    qpos = torch.as_tensor(random_character_qpos(rng, 2, build_scene_model(scene)))
+    qpos[:, 2] = 0.2  # limbs on the floor: contact flags in the read-out
+    qvel = torch.as_tensor(rng.normal(size=(2, QPOS_SIZE - 1)))
+    with make_simulator(SimConfig(num_envs=3), scene) as a, make_simulator(SimConfig(num_envs=3), scene) as b:
+        a.reset(torch.tensor([0]), qpos[:1], qvel[:1])
+        cached = len(a._reset_cache)
+        a.reset(torch.tensor([2, 1]), qpos, qvel)  # env 2: the state env 0 had (a hit), env 1: a new one
+        assert len(a._reset_cache) == cached + 1
+        b.reset(torch.tensor([2, 1]), qpos, qvel)
+        sa, sb = a.get_state(), b.get_state()
+        for field in sa.__dataclass_fields__:
+            assert torch.equal(getattr(sa, field)[1:], getattr(sb, field)[1:]), field
+            assert torch.equal(getattr(sa, field)[2], getattr(sa, field)[0]), field
+        assert sa.body_contact[2].any()
+
+
 def test_reset_restarts_an_environment_exactly():
     with make_simulator(SimConfig(num_envs=3)) as sim:
         first = _run(sim, 20, seed=5)
