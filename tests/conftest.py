@@ -16,12 +16,21 @@ def _has(module: str) -> bool:
     return True
 
 
-@pytest.fixture(params=["mujoco_cpu",
-                        pytest.param("mjx", marks=pytest.mark.skipif(not _has("jax"), reason="no mjx extra")),
-                        pytest.param("mjx:warp", marks=pytest.mark.skipif(not _has("warp"), reason="no warp extra"))])
+_MJX = pytest.param("mjx", marks=pytest.mark.skipif(not _has("jax"), reason="no mjx extra"))
+_WARP = pytest.param("mjx:warp", marks=pytest.mark.skipif(not _has("warp"), reason="no warp extra"))
+
+
+@pytest.fixture(params=["mujoco_cpu", _MJX, _WARP])
 def sim_backend(request) -> str:
     """Each physics backend in turn (environment tests run on all three; mjx ones use 4
     environments of the block-free scene where they can, so they share one compiled step)."""
+    return request.param
+
+
+@pytest.fixture(params=["mujoco_cpu", _MJX])
+def bench_backend(request) -> str:
+    """The C engine and MJX's JAX implementation, for the `padl bench` commands (their
+    --backend plumbing is the same for mjx:warp, whose own CLI test is in tests/sim)."""
     return request.param
 
 

@@ -52,17 +52,17 @@ def test_user_errors_are_one_line(args, message, tmp_path):
     assert list(tmp_path.iterdir()) == []  # nothing written
 
 
-def test_bench_sim_json(capsys, sim_backend):
-    assert main(["bench", "sim", "--num-envs", "4", "--seconds", "0.3", "--backend", sim_backend, "--json"]) == 0
+def test_bench_sim_json(capsys, bench_backend):
+    assert main(["bench", "sim", "--num-envs", "4", "--seconds", "0.3", "--backend", bench_backend, "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"backend", "num_envs", "threads", "substeps", "physics_samples_per_s", "env_samples_per_s",
                         "rollout_samples_per_s", "ratio", "env_over_rollout"}
-    assert out["backend"] == sim_backend and out["num_envs"] == 4 and out["substeps"] == 4
+    assert out["backend"] == bench_backend and out["num_envs"] == 4 and out["substeps"] == 4
     assert out["physics_samples_per_s"] > 0 and out["env_samples_per_s"] > 0
     # the rates are rounded to 0.1 sample/s: a slow backend's ratio of them is that much less exact
     rounding = 1e-3 + 0.06 / out["env_samples_per_s"] + 0.06 / out["physics_samples_per_s"]
     assert out["ratio"] == pytest.approx(out["env_samples_per_s"] / out["physics_samples_per_s"], rel=rounding)
-    if sim_backend == "mujoco_cpu":  # the stock mujoco.rollout reference exists for the C engine only
+    if bench_backend == "mujoco_cpu":  # the stock mujoco.rollout reference exists for the C engine only
         assert out["rollout_samples_per_s"] > 0
         assert out["env_over_rollout"] == pytest.approx(out["env_samples_per_s"] / out["rollout_samples_per_s"],
                                                         rel=1e-3)
@@ -197,14 +197,14 @@ def test_benchmark_scripts_refuse_bad_input_as_the_cli_does(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("padl: error: ") and "missing" in lines[0]
 
 
-def test_bench_train_json(capsys, sim_backend):
+def test_bench_train_json(capsys, bench_backend):
     """A short training run end to end on each physics backend."""
     assert main(["bench", "train", "--num-envs", "4", "--samples", "256", "--device", "cpu", "--threads", "1",
-                 "--backend", sim_backend, "--json"]) == 0
+                 "--backend", bench_backend, "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"backend", "num_envs", "samples", "device", "preset", "threads", "wall_s", "train_samples_per_s"}
-    assert out["samples"] == 256 and out["device"] == "cpu" and out["backend"] == sim_backend
-    assert out["threads"] == (1 if sim_backend == "mujoco_cpu" else None)
+    assert out["samples"] == 256 and out["device"] == "cpu" and out["backend"] == bench_backend
+    assert out["threads"] == (1 if bench_backend == "mujoco_cpu" else None)
     assert out["train_samples_per_s"] > 0
 
 
