@@ -73,7 +73,7 @@ def _import_jax(config: SimConfig):
     try:
         import jax
 
-        with contextlib.redirect_stdout(io.StringIO()):  # MJX prints to stdout when mujoco-warp is absent
+        with contextlib.redirect_stdout(io.StringIO()):  # MJX prints to stdout when Warp is absent
             from mujoco import mjx
     except ImportError as e:
         raise PadlError(f"the mjx backend needs the mjx extra (pip install 'padl[mjx]'): {e}") from None
