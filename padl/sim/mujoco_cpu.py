@@ -38,6 +38,7 @@ import torch
 from mujoco import rollout
 from torch import Tensor
 
+from padl.cache import BoundedDict
 from padl.character.layout import BODY_NAMES, QPOS_SIZE, default_qpos, layout_from_model
 from padl.character.rotations import quat_rotate
 from padl.sim.base import SimConfig, SimState, Simulator, check_character_first, check_sim_config
@@ -112,7 +113,7 @@ class MujocoCpuSimulator(Simulator):
         # contacts) for the few environments a reset touches
         self._kinematics = [BatchKinematics(size) for _ in range(self.threads)]
         self._reset_kinematics = BatchKinematics(max(1, min(8, n)), contacts=True)
-        self._reset_cache: dict[bytes, np.ndarray] = {}  # reset state bytes -> its read-out row
+        self._reset_cache: BoundedDict[bytes, np.ndarray] = BoundedDict(_RESET_CACHE_SIZE)  # state bytes -> read-out
         # One float32 read-out row per environment, filled after each step:
         # [qpos | qvel | body pos | body quat | root angular velocity | character observation | contacts |
         #  blocks' world angular velocity].
@@ -224,24 +225,22 @@ class MujocoCpuSimulator(Simulator):
 
     def _reset_readout(self, rows: np.ndarray) -> np.ndarray:
         """The read-out rows of reset states `rows` (M, nstate). A state reset to before (the
-        standing start, most often) takes its read-out from a small cache, keyed by the state's
-        bytes: the read-out is a function of the state alone."""
+        standing start, most often) takes its read-out from a small least-recently-used cache,
+        keyed by the state's bytes: the read-out is a function of the state alone."""
         keys = [row.tobytes() for row in rows]
         block = np.empty((len(rows), self._readout.shape[1]), dtype=self._readout.dtype)
         miss = []
         for i, key in enumerate(keys):
-            cached = self._reset_cache.get(key)
+            cached = self._reset_cache.pop(key, None)
             if cached is None:
                 miss.append(i)
             else:
-                block[i] = cached
+                block[i] = self._reset_cache[key] = cached  # back in as the newest: least recently used go first
         if miss:
             fresh = np.empty((len(miss), block.shape[1]), dtype=block.dtype)
             self._fill_readout(rows[miss], fresh, self._readout_views(fresh), self._reset_kinematics)
             block[miss] = fresh
-            if len(self._reset_cache) + len(miss) > _RESET_CACHE_SIZE:
-                self._reset_cache.clear()
-            for i, row in zip(miss[:_RESET_CACHE_SIZE], fresh):
+            for i, row in zip(miss, fresh):
                 self._reset_cache[keys[i]] = row
         return block
 
