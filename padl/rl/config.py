@@ -12,6 +12,7 @@ from padl.env.task_env import EnvConfig, TrackingConfig
 from padl.env.tasks.tasks import TaskConfig
 from padl.errors import PadlError
 from padl.rl.networks import NetworkConfig
+from padl.sim.base import check_physics_settings
 
 
 @dataclass
@@ -58,10 +59,7 @@ class PhysicsConfig:
     njmax: int = 0  # mjx:warp: constraint rows per environment (0: 256)
 
     def __post_init__(self):
-        if self.precision not in ("auto", "float32", "float64"):
-            raise PadlError(f"sim.precision must be auto, float32 or float64, got {self.precision!r}")
-        if self.naconmax < 0 or self.njmax < 0:
-            raise PadlError("sim.naconmax and sim.njmax must be >= 0 (0: the default size)")
+        check_physics_settings(self.precision, self.naconmax, self.njmax)
 
 
 @dataclass

@@ -170,12 +170,24 @@ class Simulator(ABC):
     def _step_physics_only(self, pd_targets: Tensor) -> None: ...
 
 
+PRECISIONS = ("auto", "float32", "float64")
+
+
 def check_sim_config(config: SimConfig) -> None:
     """What every backend needs of its config."""
     if config.num_envs < 1:
         raise ValueError("num_envs must be at least 1")
     if config.substeps < 1:
         raise ValueError("substeps must be at least 1")
+    check_physics_settings(config.precision, config.naconmax, config.njmax)
+
+
+def check_physics_settings(precision: str, naconmax: int, njmax: int) -> None:
+    """The mjx settings a run's config may also carry (its `sim` section)."""
+    if precision not in PRECISIONS:
+        raise PadlError(f"sim.precision must be auto, float32 or float64, got {precision!r}")
+    if naconmax < 0 or njmax < 0:
+        raise PadlError("sim.naconmax and sim.njmax must be >= 0 (0: the default size)")
 
 
 def check_character_first(layout: CharacterLayout) -> None:

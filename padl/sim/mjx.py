@@ -77,11 +77,9 @@ def _import_jax(config: SimConfig):
             from mujoco import mjx
     except ImportError as e:
         raise PadlError(f"the mjx backend needs the mjx extra (pip install 'padl[mjx]'): {e}") from None
-    precision = config.precision
+    precision = config.precision  # one of PRECISIONS (`check_sim_config`)
     if precision == "auto":  # MJX's Warp implementation computes in float32 only
         precision = "float64" if jax.default_backend() == "cpu" and config.impl == "jax" else "float32"
-    if precision not in ("float32", "float64"):
-        raise PadlError(f"sim.precision must be auto, float32 or float64, got {config.precision!r}")
     if precision == "float64" and config.impl == "warp":
         raise PadlError("sim.impl warp computes in float32 only: set sim.precision to float32 or auto")
     if precision == "float64":

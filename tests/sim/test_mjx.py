@@ -3,6 +3,7 @@
 Every simulator here has 4 environments and the scene with one block, so the suite compiles
 the two jitted functions once (and JAX's persistent cache keeps them between runs)."""
 
+import contextlib
 import copy
 
 import mujoco
@@ -22,13 +23,22 @@ N = 4
 SCENE = SceneConfig(blocks=[BlockConfig("red", (1.2, 0.3))])
 
 
+@contextlib.contextmanager
+def beside_mujoco_cpu(backend: str):
+    """(mujoco_cpu, `backend`), N environments of SCENE each."""
+    cpu = make_simulator(SimConfig(num_envs=N, threads=1), SCENE)
+    other = make_simulator(SimConfig(num_envs=N, backend=backend), SCENE)
+    try:
+        yield cpu, other
+    finally:
+        cpu.close()
+        other.close()
+
+
 @pytest.fixture(scope="module")
 def sims():
-    cpu = make_simulator(SimConfig(num_envs=N, threads=1), SCENE)
-    mjx = make_simulator(SimConfig(num_envs=N, backend="mjx"), SCENE)
-    yield cpu, mjx
-    cpu.close()
-    mjx.close()
+    with beside_mujoco_cpu("mjx") as pair:
+        yield pair
 
 
 def _reference_states(seed: int, lift: float = 0.0):
@@ -46,6 +56,26 @@ def _qpos_qvel(sim):
     return saved[:, sim._qpos_at : sim._qpos_at + m.nq], saved[:, sim._qvel_at : sim._qvel_at + m.nv]
 
 
+def step_both(sims, qpos, qvel, spread: float, seed: int, steps: int = 10):
+    """Both simulators from the same states, the same PD targets (the pose +- `spread` rad);
+    -> the largest qpos and qvel differences over the steps, and each step's contact flags."""
+    cpu, other = sims
+    for sim in sims:
+        sim.reset(torch.arange(N), qpos, qvel)
+    rng = np.random.default_rng(seed)
+    low, high = cpu.layout.dof_low, cpu.layout.dof_high
+    dq = dv = 0.0
+    flags = []
+    for _ in range(steps):
+        targets = torch.as_tensor(np.clip(qpos.numpy()[:, 7:] + rng.uniform(-spread, spread, size=(N, 31)), low, high))
+        cpu.step(targets)
+        other.step(targets)
+        (qa, va), (qb, vb) = _qpos_qvel(cpu), _qpos_qvel(other)
+        dq, dv = max(dq, np.abs(qa - qb).max()), max(dv, np.abs(va - vb).max())
+        flags.append((cpu.get_state().body_contact, other.get_state().body_contact))
+    return dq, dv, flags
+
+
 def test_parity_with_mujoco_cpu_over_ten_control_steps_in_flight(sims):
     """Mid-motion states lifted 3 m, PD targets up to 0.6 rad from the motion's pose (most servos
     saturate): the force-limited implicitfast integration agrees with C MuJoCo. These states and
@@ -53,17 +83,10 @@ def test_parity_with_mujoco_cpu_over_ten_control_steps_in_flight(sims):
     contacts differ from C MuJoCo's (docs/scale.md)."""
     cpu, mjx = sims
     qpos, qvel = _reference_states(seed=2, lift=3.0)
-    for sim in sims:
-        sim.reset(torch.arange(N), qpos, qvel)
-    rng = np.random.default_rng(2)
-    low, high = cpu.layout.dof_low, cpu.layout.dof_high
-    for _ in range(10):
-        targets = torch.as_tensor(np.clip(qpos.numpy()[:, 7:] + rng.uniform(-0.6, 0.6, size=(N, 31)), low, high))
-        cpu.step(targets)
-        mjx.step(targets)
-    (qa, va), (qb, vb) = _qpos_qvel(cpu), _qpos_qvel(mjx)
-    assert np.abs(qa - qb).max() < 1e-8
-    assert np.abs(va - vb).max() < 1e-6
+    dq, dv, _ = step_both(sims, qpos, qvel, spread=0.6, seed=2)
+    assert dq < 1e-8
+    assert dv < 1e-6
+    qa = _qpos_qvel(cpu)[0]
     assert np.abs(qa[:, 7:QPOS_SIZE] - qpos.numpy()[:, 7:]).max() > 0.3  # the servos moved the joints
     a, b = cpu.get_state(), mjx.get_state()
     for field in ("root_pos", "root_quat", "root_ang_vel", "dof_pos", "body_pos", "body_quat", "object_pos",

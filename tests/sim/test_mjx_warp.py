@@ -9,48 +9,23 @@ import torch
 from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.errors import PadlError
 from padl.sim import SimConfig, make_simulator
-from tests.sim.test_mjx import SCENE, _qpos_qvel, _reference_states
+from tests.sim.test_mjx import N, _qpos_qvel, _reference_states, beside_mujoco_cpu, step_both
 
 pytest.importorskip("jax", reason="the mjx extra is not installed")
 pytest.importorskip("warp", reason="the warp extra is not installed")
 
-N = 4
-
 
 @pytest.fixture(scope="module")
 def sims():
-    cpu = make_simulator(SimConfig(num_envs=N, threads=1), SCENE)
-    warp = make_simulator(SimConfig(num_envs=N, backend="mjx:warp"), SCENE)
-    yield cpu, warp
-    cpu.close()
-    warp.close()
-
-
-def _step_both(sims, qpos, qvel, spread, seed, steps=10):
-    """Both simulators from the same states, the same PD targets (the pose +- `spread` rad);
-    -> the largest qpos and qvel differences over the steps, and the steps' contact flags."""
-    cpu, warp = sims
-    for sim in sims:
-        sim.reset(torch.arange(N), qpos, qvel)
-    rng = np.random.default_rng(seed)
-    low, high = cpu.layout.dof_low, cpu.layout.dof_high
-    dq = dv = 0.0
-    flags = []
-    for _ in range(steps):
-        targets = torch.as_tensor(np.clip(qpos.numpy()[:, 7:] + rng.uniform(-spread, spread, size=(N, 31)), low, high))
-        cpu.step(targets)
-        warp.step(targets)
-        (qa, va), (qb, vb) = _qpos_qvel(cpu), _qpos_qvel(warp)
-        dq, dv = max(dq, np.abs(qa - qb).max()), max(dv, np.abs(va - vb).max())
-        flags.append((cpu.get_state().body_contact, warp.get_state().body_contact))
-    return dq, dv, flags
+    with beside_mujoco_cpu("mjx:warp") as pair:
+        yield pair
 
 
 def test_warp_agrees_with_mujoco_cpu_in_flight(sims):
     """Mid-motion states lifted 3 m, most servos saturated: float32 round-off only (measured
     2e-4 rad after 10 control steps)."""
     qpos, qvel = _reference_states(seed=2, lift=3.0)
-    dq, dv, _ = _step_both(sims, qpos, qvel, spread=0.6, seed=2)
+    dq, dv, _ = step_both(sims, qpos, qvel, spread=0.6, seed=2)
     assert dq < 2e-3 and dv < 5e-2
     assert np.abs(_qpos_qvel(sims[0])[0][:, 7:QPOS_SIZE] - qpos.numpy()[:, 7:]).max() > 0.3  # the joints moved
     a, b = sims[0].get_state(), sims[1].get_state()
@@ -64,8 +39,8 @@ def test_warp_agrees_with_mujoco_cpu_with_the_feet_on_the_floor(sims):
     implementation's are not), so the two stay within float32 round-off and report the same
     floor contacts at every step."""
     standing = torch.as_tensor(default_qpos(), dtype=torch.float64).expand(N, QPOS_SIZE).clone()
-    dq, dv, flags = _step_both(sims, standing, torch.zeros(N, QPOS_SIZE - 1, dtype=torch.float64),
-                               spread=0.1, seed=3)
+    dq, dv, flags = step_both(sims, standing, torch.zeros(N, QPOS_SIZE - 1, dtype=torch.float64),
+                              spread=0.1, seed=3)
     assert dq < 1e-5 and dv < 1e-3
     assert all(torch.equal(a, b) for a, b in flags)
     assert sum(int(a.sum()) for a, _ in flags) >= N * len(flags)  # feet on the floor most of the time

@@ -298,6 +298,18 @@ def test_inputs_are_validated():
             sim.reset(torch.tensor([0]), qpos, qvel[:, :10])
 
 
+@pytest.mark.parametrize("fields, message", [({"precision": "half"}, "sim.precision must be"),
+                                             ({"naconmax": -1}, "must be >= 0"), ({"njmax": -2}, "must be >= 0")])
+def test_physics_settings_are_checked_by_the_simulator_and_a_runs_sim_section(fields, message):
+    from padl.config import config_from_dict
+    from padl.rl.config import TrainConfig
+
+    with pytest.raises(PadlError, match=message):
+        make_simulator(SimConfig(num_envs=1, **fields))
+    with pytest.raises(PadlError, match=message):
+        config_from_dict(TrainConfig, {"sim": fields})
+
+
 def test_unknown_backend():
     with pytest.raises(PadlError, match="unknown simulator backend"):
         make_simulator(SimConfig(backend="bullet"))
