@@ -8,8 +8,10 @@ that torch takes over through DLPack without a copy (`SimConfig.state_device` ""
 JAX's device; the default, "cpu", where the environment layer runs, costs one copy of that
 array per step on a GPU). A second jitted function applies
 resets by mask (whole-batch arrays, so no shape ever recompiles) and reads out the reset
-states. Both take the model as an argument, so JAX's persistent compilation cache
-(`SimConfig.compile_cache`) serves every simulator of the same scene and batch size.
+states. The two are shared by every simulator with the same substeps and implementation
+(`_jitted`), with the model, its constants and the state as arguments: JAX traces them once
+per process for each scene and batch size (about 10 s each), and its persistent compilation
+cache (`SimConfig.compile_cache`) keeps the compiled programs between runs.
 
 Exactness against `mujoco_cpu` (the JAX implementation):
 - Physics. MJX's own implicitfast step keeps the velocity derivative (-kv) of actuators whose
@@ -36,6 +38,7 @@ drops what does not fit and sets overflow bits, which `get_state` turns into an 
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import os
 from pathlib import Path
@@ -178,7 +181,8 @@ class MjxSimulator(Simulator):
         self._d0 = cast(d0)
         self._params = self._actuator_params(mm) if config.impl == "jax" else None
         self._floor = self._floor_contact_params(mm)
-        self._step_fn, self._reset_fn = self._compile_functions()
+        self._jit_inputs()
+        self._step_fn, self._reset_fn = _jitted(self.substeps, config.impl == "jax")
 
         self._data = jax.vmap(lambda _: self._d0)(jnp.arange(n))
         self._readout = self._overflow = None
@@ -227,91 +231,14 @@ class MjxSimulator(Simulator):
                                                      for b in BODY_NAMES])
         return table
 
-    # --- the jitted functions --------------------------------------------------------------
-    def _compile_functions(self):
-        jax, jnp, mjx = self._jax, self._jnp, self._mjx
-        substeps, exact = self.substeps, self.config.impl == "jax"
-        nb = len(BODY_NAMES)
-        obj_q, obj_v = jnp.asarray(self._obj_qpos_idx), jnp.asarray(self._obj_qvel_idx)
-        if exact:  # the velocity update below replaces MJX's: its Euler advance must not redo damping
-            flags = self._mx.opt.disableflags | mjx.DisableBit.EULERDAMP
+    def _jit_inputs(self) -> None:
+        """The model as the shared step takes it (`_jitted`): in the JAX implementation, MJX's own
+        Euler damping off, since `implicitfast_qacc`'s velocity update already covers it."""
+        if self.config.impl == "jax":
+            flags = self._mx.opt.disableflags | self._mjx.DisableBit.EULERDAMP
             self._mx = self._mx.replace(opt=self._mx.opt.replace(disableflags=flags))
-
-        def substep(mx, params, d):
-            if not exact:
-                return mjx.step(mx, d)
-            d = mjx.forward(mx, d)
-            qacc = implicitfast_qacc(
-                jnp, mjx.full_m(mx, d), d.qfrc_smooth + d.qfrc_constraint, d.actuator_force, params["forcerange"],
-                params["forcelimited"], params["bias_vel"], params["moment"], params["dof_damping"], mx.opt.timestep)
-            return mjx.euler(mx, d.replace(qacc=qacc))
-
-        def restart_if_bad(d, d0, bad_before):
-            bad = ~(jnp.all(jnp.isfinite(d.qacc)) & jnp.all(jnp.abs(d.qacc) < _MAX_ACC)
-                    & jnp.all(jnp.isfinite(d.qpos)) & jnp.all(jnp.isfinite(d.qvel)))
-            pick = lambda a, b: jnp.where(bad, a, b)  # noqa: E731
-            d = d.replace(qpos=pick(d0.qpos, d.qpos), qvel=pick(d0.qvel, d.qvel), time=pick(d0.time, d.time),
-                          qacc_warmstart=pick(d0.qacc_warmstart, d.qacc_warmstart))
-            return d, bad_before | bad
-
-        def contacts(d, table):
-            """(B,) 1.0 where a character body touches the floor: the Warp implementation's contact
-            sensors (as mujoco_cpu's), or, in the JAX implementation, one of the body's contacts with
-            the floor has negative distance (it keeps a slot per candidate contact)."""
-            if not exact:
-                return (d.sensordata[table["sensor_adr"]] > 0).astype(d.qpos.dtype)
-            g1, g2 = d._impl.contact.geom[:, 0], d._impl.contact.geom[:, 1]
-            with_floor = (g1 == table["floor"]) | (g2 == table["floor"])
-            other = jnp.where(g1 == table["floor"], g2, g1)
-            hit = with_floor & (d._impl.contact.dist < 0)
-            body = jnp.where(hit, table["geom_body"][other], nb)
-            return jnp.zeros(nb + 1, d.qpos.dtype).at[body].max(1.0)[:nb]
-
-        def read_out(d, flags):
-            """One float32 row: qpos | qvel | body pos | body quat | root world angular velocity |
-            floor contacts | blocks' world angular velocities."""
-            parts = [d.qpos, d.qvel, d.xpos[1 : 1 + nb].reshape(-1), d.xquat[1 : 1 + nb].reshape(-1),
-                     _quat_rotate(jnp, d.qpos[3:7], d.qvel[3:6]), flags]
-            if obj_q.shape[0]:
-                parts.append(_quat_rotate(jnp, d.qpos[obj_q[:, 3:7]], d.qvel[obj_v[:, 3:6]]).reshape(-1))
-            return jnp.concatenate(parts).astype(jnp.float32)
-
-        def env_step(mx, params, table, d0):
-            """One environment's control step towards PD targets c -> (data, read-out, unstable)."""
-
-            def one(d, c):
-                d = d.replace(ctrl=d.ctrl.at[: c.shape[0]].set(c.astype(d.ctrl.dtype)))
-
-                def body(_, carry):
-                    return restart_if_bad(substep(mx, params, carry[0]), d0, carry[1])
-
-                d, bad = jax.lax.fori_loop(0, substeps, body, (d, jnp.asarray(False)))
-                flags = contacts(d, table)
-                # the Warp implementation's buffer overflows (bits that stay set); none in the JAX one
-                overflow = d._impl.overflow.reshape(-1)[0] & _BUFFER_OVERFLOWS if not exact else jnp.int32(0)
-                return d, read_out(mjx.kinematics(mx, d), flags), bad, overflow
-
-            return one
-
-        def step_all(mx, params, table, d0, data, ctrl):
-            return jax.vmap(env_step(mx, params, table, d0))(data, ctrl)
-
-        def reset_all(mx, table, data, mask, qpos, qvel):
-            def one(d, hit, q, v):
-                d = d.replace(qpos=jnp.where(hit, q.astype(d.qpos.dtype), d.qpos),
-                              qvel=jnp.where(hit, v.astype(d.qvel.dtype), d.qvel),
-                              qacc_warmstart=jnp.where(hit, jnp.zeros_like(d.qacc_warmstart), d.qacc_warmstart))
-                if exact:
-                    k = mjx.kinematics(mx, d)
-                    flags = contacts(mjx.collision(mx, k), table)
-                else:  # the Warp implementation collides and evaluates sensors in a whole forward pass only
-                    k = mjx.forward(mx, d)
-                    flags = contacts(k, table)
-                return d, read_out(k, flags)
-
-            return jax.vmap(one)(data, mask, qpos, qvel)
-
-        return jax.jit(step_all), jax.jit(reset_all)
+        self._floor["obj_q"] = self._jnp.asarray(self._obj_qpos_idx)
+        self._floor["obj_v"] = self._jnp.asarray(self._obj_qvel_idx)
 
     # --- Simulator hooks -----------------------------------------------------------------------
     def _to_jax(self, t: Tensor):
@@ -415,6 +342,96 @@ class MjxSimulator(Simulator):
     def full_qpos(self, env: int) -> np.ndarray:
         """The complete qpos of one environment (character and objects), for rendering."""
         return np.asarray(self._data.qpos[env], dtype=np.float64)
+
+
+@functools.lru_cache(maxsize=None)
+def _jitted(substeps: int, exact: bool):
+    """The jitted (step, reset) pair of every simulator with these settings. Shared, so that
+    JAX traces them once per process for each scene and batch size, not once per simulator
+    (about 10 s each); the model, the constants and the state are their arguments.
+    `exact`: the JAX implementation (its own velocity update, floor contacts from contact data);
+    otherwise the Warp implementation's `mjx.step` and contact sensors."""
+    import jax
+    import jax.numpy as jnp
+    from mujoco import mjx
+
+    nb = len(BODY_NAMES)
+
+    def substep(mx, params, d):
+        if not exact:
+            return mjx.step(mx, d)
+        d = mjx.forward(mx, d)
+        qacc = implicitfast_qacc(
+            jnp, mjx.full_m(mx, d), d.qfrc_smooth + d.qfrc_constraint, d.actuator_force, params["forcerange"],
+            params["forcelimited"], params["bias_vel"], params["moment"], params["dof_damping"], mx.opt.timestep)
+        return mjx.euler(mx, d.replace(qacc=qacc))
+
+    def restart_if_bad(d, d0, bad_before):
+        bad = ~(jnp.all(jnp.isfinite(d.qacc)) & jnp.all(jnp.abs(d.qacc) < _MAX_ACC)
+                & jnp.all(jnp.isfinite(d.qpos)) & jnp.all(jnp.isfinite(d.qvel)))
+        pick = lambda a, b: jnp.where(bad, a, b)  # noqa: E731
+        d = d.replace(qpos=pick(d0.qpos, d.qpos), qvel=pick(d0.qvel, d.qvel), time=pick(d0.time, d.time),
+                      qacc_warmstart=pick(d0.qacc_warmstart, d.qacc_warmstart))
+        return d, bad_before | bad
+
+    def contacts(d, table):
+        """(B,) 1.0 where a character body touches the floor: the Warp implementation's contact
+        sensors (as mujoco_cpu's), or, in the JAX implementation, one of the body's contacts with
+        the floor has negative distance (it keeps a slot per candidate contact)."""
+        if not exact:
+            return (d.sensordata[table["sensor_adr"]] > 0).astype(d.qpos.dtype)
+        g1, g2 = d._impl.contact.geom[:, 0], d._impl.contact.geom[:, 1]
+        with_floor = (g1 == table["floor"]) | (g2 == table["floor"])
+        other = jnp.where(g1 == table["floor"], g2, g1)
+        hit = with_floor & (d._impl.contact.dist < 0)
+        body = jnp.where(hit, table["geom_body"][other], nb)
+        return jnp.zeros(nb + 1, d.qpos.dtype).at[body].max(1.0)[:nb]
+
+    def read_out(d, flags, table):
+        """One float32 row: qpos | qvel | body pos | body quat | root world angular velocity |
+        floor contacts | blocks' world angular velocities."""
+        parts = [d.qpos, d.qvel, d.xpos[1 : 1 + nb].reshape(-1), d.xquat[1 : 1 + nb].reshape(-1),
+                 _quat_rotate(jnp, d.qpos[3:7], d.qvel[3:6]), flags]
+        if table["obj_q"].shape[0]:
+            parts.append(_quat_rotate(jnp, d.qpos[table["obj_q"][:, 3:7]], d.qvel[table["obj_v"][:, 3:6]]).reshape(-1))
+        return jnp.concatenate(parts).astype(jnp.float32)
+
+    def env_step(mx, params, table, d0):
+        """One environment's control step towards PD targets c -> (data, read-out, unstable)."""
+
+        def one(d, c):
+            d = d.replace(ctrl=d.ctrl.at[: c.shape[0]].set(c.astype(d.ctrl.dtype)))
+
+            def body(_, carry):
+                return restart_if_bad(substep(mx, params, carry[0]), d0, carry[1])
+
+            d, bad = jax.lax.fori_loop(0, substeps, body, (d, jnp.asarray(False)))
+            flags = contacts(d, table)
+            # the Warp implementation's buffer overflows (bits that stay set); none in the JAX one
+            overflow = d._impl.overflow.reshape(-1)[0] & _BUFFER_OVERFLOWS if not exact else jnp.int32(0)
+            return d, read_out(mjx.kinematics(mx, d), flags, table), bad, overflow
+
+        return one
+
+    def step_all(mx, params, table, d0, data, ctrl):
+        return jax.vmap(env_step(mx, params, table, d0))(data, ctrl)
+
+    def reset_all(mx, table, data, mask, qpos, qvel):
+        def one(d, hit, q, v):
+            d = d.replace(qpos=jnp.where(hit, q.astype(d.qpos.dtype), d.qpos),
+                          qvel=jnp.where(hit, v.astype(d.qvel.dtype), d.qvel),
+                          qacc_warmstart=jnp.where(hit, jnp.zeros_like(d.qacc_warmstart), d.qacc_warmstart))
+            if exact:
+                k = mjx.kinematics(mx, d)
+                flags = contacts(mjx.collision(mx, k), table)
+            else:  # the Warp implementation collides and evaluates sensors in a whole forward pass only
+                k = mjx.forward(mx, d)
+                flags = contacts(k, table)
+            return d, read_out(k, flags, table)
+
+        return jax.vmap(one)(data, mask, qpos, qvel)
+
+    return jax.jit(step_all), jax.jit(reset_all)
 
 
 def _torch_device(device) -> torch.device:

@@ -177,6 +177,22 @@ def test_an_unstable_environment_restarts_and_is_reported(sims):
     assert not mjx.get_state().unstable.any()
 
 
+def test_a_second_simulator_reuses_the_first_ones_traces_and_keeps_its_own_state(sims):
+    """Simulators of one scene and batch size share their jitted functions: a new one traces
+    nothing again, and stepping it leaves the other's environments where they were."""
+    _, first = sims
+    first.reset(torch.arange(N), *_reference_states(seed=4, lift=1.0))
+    first.step(torch.zeros(N, 31))
+    traces = (first._step_fn._cache_size(), first._reset_fn._cache_size())
+    kept = first.save_physics_state()
+    with make_simulator(SimConfig(num_envs=N, backend="mjx"), SCENE) as second:
+        second.step(torch.zeros(N, 31))
+        assert second._step_fn is first._step_fn and second._reset_fn is first._reset_fn
+        assert (first._step_fn._cache_size(), first._reset_fn._cache_size()) == traces
+        assert np.array_equal(first.save_physics_state(), kept)
+        assert not np.array_equal(second.save_physics_state()[:, 1:], kept[:, 1:])
+
+
 def test_the_mjx_model_keeps_masses_and_the_shields_shape():
     a, b = build_scene_model(SCENE), build_scene_model(SCENE, mjx_compatible=True)
     assert b.nsensor == 0 and a.nq == b.nq and a.nv == b.nv
