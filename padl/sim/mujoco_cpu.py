@@ -7,8 +7,10 @@ chunk `substeps` times in C, reading and writing whole state arrays, so no
 Python runs per environment or per substep (`padl.sim.spin_pool` runs the
 threads).
 
-Body poses and the character observation: right after stepping a chunk, the
-same thread computes them for the chunk's environments with its own
+Body poses and the character observation: a stepped chunk's read-out waits
+in a queue; a thread steps chunks while any are left, then takes the waiting
+read-outs, so they fill the time it would otherwise spend waiting for the
+others' last chunks. A thread computes a chunk's read-out with its own
 kinematics-only model holding copies of the character, in one C call
 (`padl.sim.batch_kinematics`), straight into a float32 read-out buffer that
 `get_state` copies once and hands out as views. Every field is bitwise the
@@ -100,8 +102,10 @@ class MujocoCpuSimulator(Simulator):
         self._thread_datas = [[mujoco.MjData(m)] for _ in range(self.threads)]
         self._models = [m] * n
         self._next_chunk = iter(())
+        self._waiting: list[int] = []  # stepped chunks whose read-out is still to do
         self._chunk_lock = threading.Lock()
         self._read_out = False
+        self._clock = np.zeros(n)  # each environment's clock before the step
 
         self._state = np.repeat(self._template[None], n, axis=0)
         self._ctrl = np.zeros((n, self.substeps, m.nu))
@@ -138,9 +142,10 @@ class MujocoCpuSimulator(Simulator):
         self.reset(torch.arange(n), standing, torch.zeros(n, QPOS_SIZE - 1, dtype=torch.float64))
 
     # --- stepping -------------------------------------------------------------
-    # Each thread takes chunks until none is left: one GIL-free rollout call steps the
-    # chunk, and (on a full step) the chunk's read-out follows on the same thread while
-    # the others go on stepping.
+    # Each thread steps chunks while any are left (one GIL-free rollout call each) and,
+    # on a full step, queues their read-outs; then it takes waiting read-outs, the most
+    # recently stepped first, until none is left: a thread out of chunks to step reads
+    # out the others' chunks instead of waiting for their last ones.
     def _thread_job(self, i: int):
         runner, datas, kinematics, nstep = self._rollouts[i], self._thread_datas[i], self._kinematics[i], self.substeps
         tolerance = 0.5 * self.model.opt.timestep
@@ -149,19 +154,25 @@ class MujocoCpuSimulator(Simulator):
             while True:
                 with self._chunk_lock:
                     k = next(self._next_chunk, None)
-                if k is None:
-                    return
-                c = self._chunks[k]
-                clock = self._state[c, 0].copy()
-                runner.rollout(self._models[c], datas, self._state[c], self._ctrl[c], nstep=nstep, skip_checks=True,
-                               state=self._out_state[c], sensordata=self._out_sensors[c])
-                self._state[c] = self._out_state[c, -1]
-                if self._read_out:
+                    r = self._waiting.pop() if k is None and self._waiting else None
+                if k is not None:
+                    c = self._chunks[k]
+                    self._clock[c] = self._state[c, 0]
+                    runner.rollout(self._models[c], datas, self._state[c], self._ctrl[c], nstep=nstep,
+                                   skip_checks=True, state=self._out_state[c], sensordata=self._out_sensors[c])
+                    self._state[c] = self._out_state[c, -1]
+                    if self._read_out:
+                        with self._chunk_lock:
+                            self._waiting.append(k)
+                elif r is not None:
+                    c = self._chunks[r]
                     # a restart sets the clock back to 0; a rollout that stopped early on another warning
                     # leaves it short: either way the step did not advance by one control step
-                    self._unstable[c] = np.abs(self._state[c, 0] - clock - self.control_dt) > tolerance
-                    self._fill_readout(self._state[c], self._readout[c], self._chunk_views[k], kinematics,
+                    self._unstable[c] = np.abs(self._state[c, 0] - self._clock[c] - self.control_dt) > tolerance
+                    self._fill_readout(self._state[c], self._readout[c], self._chunk_views[r], kinematics,
                                        sensors=self._out_sensors[c, -1])
+                else:
+                    return
 
         return job
 
@@ -169,6 +180,7 @@ class MujocoCpuSimulator(Simulator):
         self._ctrl[:, :, : self.layout.num_dofs] = _numpy(pd_targets)[:, None, :]
         self._read_out = read_out
         self._next_chunk = iter(range(len(self._chunks)))
+        self._waiting.clear()  # none left over from a step that raised
         self._pool.run(self._jobs)
 
     def _step(self, pd_targets: Tensor) -> None:

@@ -63,9 +63,9 @@ def test_step_is_deterministic_across_instances_and_thread_counts():
 
 
 def test_chunked_stepping_and_read_out_match_one_thread_bitwise():
-    """Uneven chunks taken by two threads, each reading its chunks out as it goes: every field of
-    the state equals one thread's, bit for bit, with a block in the scene and environments
-    falling onto the floor."""
+    """Uneven chunks taken by two threads, whichever thread is free reading out the stepped
+    chunks once none is left to step: every field of the state equals one thread's, bit for
+    bit, with a block in the scene and environments falling onto the floor."""
     from padl.sim.mujoco_cpu import MujocoCpuSimulator
 
     scene = SceneConfig(blocks=[BlockConfig("red", (0.6, 0.0))])
