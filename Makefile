@@ -4,6 +4,8 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.padl-installed
 export MUJOCO_GL ?= osmesa
+# pytest-xdist processes for `make test`; each test file runs whole in one of them
+TEST_WORKERS ?= 2
 
 .PHONY: setup demo test bench clean
 
@@ -20,7 +22,7 @@ demo: setup
 
 test: setup
 	$(BIN)/ruff check padl tests benchmarks scripts
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 bench: setup
 	$(BIN)/python benchmarks/sim_throughput.py

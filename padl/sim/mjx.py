@@ -246,8 +246,11 @@ class MjxSimulator(Simulator):
         return self._jax.device_put(self._jnp.from_dlpack(t.detach().contiguous()), self.jax_device)
 
     def _advance(self, pd_targets: Tensor) -> None:
+        # in the simulator's precision whatever the caller's: float32 and float64 targets would
+        # otherwise each trace and compile the step
+        targets = self._to_jax(pd_targets).astype(self.dtype)
         self._data, self._readout, self._unstable, self._overflow = self._step_fn(
-            self._mx, self._params, self._floor, self._d0, self._data, self._to_jax(pd_targets))
+            self._mx, self._params, self._floor, self._d0, self._data, targets)
 
     def _check_buffers(self) -> None:
         """A clear error where the Warp implementation ran out of contact or constraint slots (it

@@ -179,11 +179,14 @@ def test_an_unstable_environment_restarts_and_is_reported(sims):
 
 def test_a_second_simulator_reuses_the_first_ones_traces_and_keeps_its_own_state(sims):
     """Simulators of one scene and batch size share their jitted functions: a new one traces
-    nothing again, and stepping it leaves the other's environments where they were."""
+    nothing again, whatever the targets' precision, and stepping it leaves the other's
+    environments where they were."""
     _, first = sims
     first.reset(torch.arange(N), *_reference_states(seed=4, lift=1.0))
     first.step(torch.zeros(N, 31))
     traces = (first._step_fn._cache_size(), first._reset_fn._cache_size())
+    first.step(torch.zeros(N, 31, dtype=torch.float64))
+    assert (first._step_fn._cache_size(), first._reset_fn._cache_size()) == traces
     kept = first.save_physics_state()
     with make_simulator(SimConfig(num_envs=N, backend="mjx"), SCENE) as second:
         second.step(torch.zeros(N, 31))
