@@ -180,7 +180,7 @@ class MjxSimulator(Simulator):
         # the default state an unstable environment restarts from
         self._d0 = cast(d0)
         self._params = self._actuator_params(mm) if config.impl == "jax" else None
-        self._floor = self._floor_contact_params(mm)
+        self._table = self._scene_table(mm)
         self._jit_inputs()
         self._step_fn, self._reset_fn = _jitted(self.substeps, config.impl == "jax")
 
@@ -220,15 +220,18 @@ class MjxSimulator(Simulator):
                 "forcelimited": jnp.asarray(m.actuator_forcelimited.astype(bool)),
                 "dof_damping": jnp.asarray(m.dof_damping, dt)}
 
-    def _floor_contact_params(self, m: mujoco.MjModel) -> dict:
-        """What `contacts` needs: the floor's geom id and each geom's character body (0..B-1, or B
-        for the floor, the blocks and the world)."""
+    def _scene_table(self, m: mujoco.MjModel) -> dict:
+        """The scene's indices that the shared functions (`_jitted`) take as an argument: for
+        `contacts`, the floor's geom id and each geom's character body (0..B-1, or B for the floor,
+        the blocks and the world); for `read_out`, the blocks' qpos and qvel indices."""
         body = m.geom_bodyid.astype(np.int64) - 1
         body[(body < 0) | (body >= len(BODY_NAMES))] = len(BODY_NAMES)
         table = {"floor": self._jnp.asarray(m.geom("floor").id), "geom_body": self._jnp.asarray(body)}
         if self.config.impl == "warp":  # the Warp implementation keeps the model's contact sensors
             table["sensor_adr"] = self._jnp.asarray([int(m.sensor_adr[m.sensor(f"contact_{b}").id])
                                                      for b in BODY_NAMES])
+        table["obj_q"] = self._jnp.asarray(self._obj_qpos_idx)
+        table["obj_v"] = self._jnp.asarray(self._obj_qvel_idx)
         return table
 
     def _jit_inputs(self) -> None:
@@ -237,8 +240,6 @@ class MjxSimulator(Simulator):
         if self.config.impl == "jax":
             flags = self._mx.opt.disableflags | self._mjx.DisableBit.EULERDAMP
             self._mx = self._mx.replace(opt=self._mx.opt.replace(disableflags=flags))
-        self._floor["obj_q"] = self._jnp.asarray(self._obj_qpos_idx)
-        self._floor["obj_v"] = self._jnp.asarray(self._obj_qvel_idx)
 
     # --- Simulator hooks -----------------------------------------------------------------------
     def _to_jax(self, t: Tensor):
@@ -250,7 +251,7 @@ class MjxSimulator(Simulator):
         # otherwise each trace and compile the step
         targets = self._to_jax(pd_targets).astype(self.dtype)
         self._data, self._readout, self._unstable, self._overflow = self._step_fn(
-            self._mx, self._params, self._floor, self._d0, self._data, targets)
+            self._mx, self._params, self._table, self._d0, self._data, targets)
 
     def _check_buffers(self) -> None:
         """A clear error where the Warp implementation ran out of contact or constraint slots (it
@@ -294,7 +295,7 @@ class MjxSimulator(Simulator):
 
     def _apply_reset(self, mask: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
         jnp = self._jnp
-        data, readout = self._reset_fn(self._mx, self._floor, self._data, jnp.asarray(mask),
+        data, readout = self._reset_fn(self._mx, self._table, self._data, jnp.asarray(mask),
                                        jnp.asarray(qpos, self.dtype), jnp.asarray(qvel, self.dtype))
         keep = jnp.asarray(mask)[:, None]
         self._readout = readout if self._readout is None else jnp.where(keep, readout, self._readout)
