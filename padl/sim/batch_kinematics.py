@@ -2,16 +2,20 @@
 
 The model holds `copies` characters, each the character itself (free root and
 hinges, so a copy's qpos is the character's qpos verbatim) with sites at the
-key points, and after them one "heading" body per copy: three slides and a
-hinge about z, set to the copy's pelvis position and heading angle (the root's
-x axis on the floor). One `mj_kinematics` + `mj_sensorPos` then gives every
-body's world pose and, through frame sensors, most of the observation in its
-final frame: the root's axes and the key points relative to the heading body
-(the heading frame of `padl.character.observation`), and each joint's axes in its
-parent body's frame; a few numpy copies lay them out as the character
-observation (`padl.character.observation`), and only the root's velocities are
-rotated in numpy. Few numpy operations matter here: this runs right after the
-physics, when every interpreter call costs several times its usual time.
+key points and frame sensors: the root's three axes in the world, each joint's
+axes in its parent body's frame, and the key points' offsets from the pelvis
+in world axes (from one body per copy, after the characters, that only moves:
+three slides, set to the pelvis position). A read-out has two
+halves. `BatchKinematics.stage` runs one `mj_kinematics` + `mj_sensorPos` per
+batch of copies (C calls that let the interpreter lock go) and copies out the
+body poses and the sensors, a few numpy copies per batch. `heading_observation`
+then turns the staged sensors of any number of characters at once into the
+character observation (`padl.character.observation`): the heading angle, the
+rotation into the heading frame and the layout, numpy operations over whole
+columns. A simulator stages its chunks of environments on its threads and
+finishes all of them in one call: few numpy operations per chunk matter,
+because they hold the interpreter lock, right after the physics, when every
+interpreter call costs several times its usual time.
 """
 
 from __future__ import annotations
@@ -23,6 +27,10 @@ from padl.character.layout import BODY_NAMES, JOINT_GROUPS, KEY_POINTS, QPOS_SIZ
 
 _NB = len(BODY_NAMES)
 _NK = len(KEY_POINTS)
+_NJ = len(JOINT_GROUPS)
+_AXES = (mujoco.mjtSensor.mjSENS_FRAMEXAXIS, mujoco.mjtSensor.mjSENS_FRAMEYAXIS, mujoco.mjtSensor.mjSENS_FRAMEZAXIS)
+STAGED_SIZE = 9 + 6 * _NJ + 3 * _NK  # a character's staged sensors
+OBS_SIZE = 1 + 12 + 6 * _NJ + (QPOS_SIZE - 7) + 3 * _NK  # the character observation
 
 
 def _parents() -> dict[str, str]:
@@ -31,7 +39,7 @@ def _parents() -> dict[str, str]:
 
 
 def build_batch_kinematics_model(copies: int, contacts: bool = False) -> mujoco.MjModel:
-    """`copies` characters and their heading bodies; with `contacts`, also the floor and
+    """`copies` characters and their sensors; with `contacts`, also the floor and
     each copy's floor-contact sensors (as the character's own), the copies colliding
     with the floor only."""
     xml = mjcf_path().read_text()
@@ -64,24 +72,22 @@ def build_batch_kinematics_model(copies: int, contacts: bool = False) -> mujoco.
                 if b.name != "world":
                     b.explicitinertial, b.mass, b.inertia = True, 1.0, [1.0, 1.0, 1.0]
         spec.worldbody.add_frame().attach_body(child.body("pelvis"), p, "")
-
-        def frame_axes(obj: str, ref: str) -> None:
-            for sensor in (mujoco.mjtSensor.mjSENS_FRAMEXAXIS, mujoco.mjtSensor.mjSENS_FRAMEZAXIS):
-                spec.add_sensor(type=sensor, objtype=xbody, objname=p + obj, reftype=xbody, refname=ref)
-
-        frame_axes("pelvis", _heading_name(i))
+        # a copy's staged sensors: the root's axes (world), the joints' axes (parent), the key points
+        # relative to the pelvis (world axes: from a body that only moves, set to the pelvis position)
+        for sensor in _AXES:
+            spec.add_sensor(type=sensor, objtype=xbody, objname=p + "pelvis")
         for _, body, _ in JOINT_GROUPS:
-            frame_axes(body, p + parents[body])
+            for sensor in (_AXES[0], _AXES[2]):
+                spec.add_sensor(type=sensor, objtype=xbody, objname=p + body, reftype=xbody,
+                                refname=p + parents[body])
         for k in range(_NK):
             spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=site, objname=f"{p}key{k}",
-                            reftype=xbody, refname=_heading_name(i))
+                            reftype=xbody, refname=_origin_name(i))
     for i in range(copies):  # after every character, so the copies' bodies and qpos stay contiguous
-        heading = spec.worldbody.add_body(name=_heading_name(i), mass=1.0, inertia=[1.0, 1.0, 1.0],
-                                          explicitinertial=True)
-        free = mujoco.mjtLimited.mjLIMITED_FALSE
+        origin = spec.worldbody.add_body(name=_origin_name(i), mass=1.0, inertia=[1.0, 1.0, 1.0],
+                                         explicitinertial=True)
         for axis in ((1, 0, 0), (0, 1, 0), (0, 0, 1)):
-            heading.add_joint(type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(axis), limited=free)
-        heading.add_joint(type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], limited=free)
+            origin.add_joint(type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(axis), limited=mujoco.mjtLimited.mjLIMITED_FALSE)
     if contacts:  # after every frame sensor: (copies, bodies) contact flags
         for i in range(copies):
             for c in contact_sensors:
@@ -90,14 +96,8 @@ def build_batch_kinematics_model(copies: int, contacts: bool = False) -> mujoco.
     return spec.compile()
 
 
-def _heading_name(i: int) -> str:
-    return f"env{i}/heading"
-
-
-# root quaternion (w, x, y, z) -> its x axis' world x and y (times |q|^2): q^T A_k q
-_HEADING_FORMS = np.zeros((2, 4, 4))
-_HEADING_FORMS[0] = np.diag([1.0, 1.0, -1.0, -1.0])  # w^2 + x^2 - y^2 - z^2
-_HEADING_FORMS[1, 1, 2] = _HEADING_FORMS[1, 2, 1] = _HEADING_FORMS[1, 0, 3] = _HEADING_FORMS[1, 3, 0] = 1.0  # 2(xy + wz)
+def _origin_name(i: int) -> str:
+    return f"env{i}/origin"
 
 
 class BatchKinematics:
@@ -108,21 +108,20 @@ class BatchKinematics:
         self.copies = copies
         self.model = m = build_batch_kinematics_model(copies, contacts)
         nc = copies * QPOS_SIZE
-        heading_ids = [m.body(_heading_name(i)).id for i in range(copies)]
-        if m.nq != nc + 4 * copies or heading_ids != list(range(1 + copies * _NB, 1 + copies * (_NB + 1))):
+        origin_ids = [m.body(_origin_name(i)).id for i in range(copies)]
+        if m.nq != nc + 3 * copies or origin_ids != list(range(1 + copies * _NB, 1 + copies * (_NB + 1))):
             raise RuntimeError("unexpected kinematics model layout")
         self.data = mujoco.MjData(self.model)
         self.contacts = contacts
-        self._nsens = ns = m.nsensordata // copies - (_NB if contacts else 0)  # 6 + 6 J + 3 K per copy
-        self._contact_flags = self.data.sensordata[copies * ns :].reshape(copies, -1)
+        self.obs_size = OBS_SIZE
+        self._sensors = self.data.sensordata[: copies * STAGED_SIZE].reshape(copies, STAGED_SIZE)
+        self._contact_flags = self.data.sensordata[copies * STAGED_SIZE :].reshape(copies, -1)
         if self._contact_flags.shape[1] != (_NB if contacts else 0):
             raise RuntimeError("unexpected kinematics sensor layout")
-        self.obs_size = 1 + ns + 6 + QPOS_SIZE - 7  # + root height, root velocities, hinge velocities
-        self._keys_at = ns - 3 * _NK  # where the key points start among a copy's sensors
         self._char_qpos = self.data.qpos[:nc].reshape(copies, QPOS_SIZE)
-        self._heading_qpos = self.data.qpos[nc:].reshape(copies, 4)  # pelvis x, y, z; heading angle
-        self._root_xmat = self.data.xmat[1 : 1 + copies * _NB : _NB].reshape(copies, 3, 3)
-        self._heading_xmat = self.data.xmat[1 + copies * _NB :].reshape(copies, 3, 3)
+        self._origin_qpos = self.data.qpos[nc:].reshape(copies, 3)  # the pelvis position
+        self._xpos = self.data.xpos[1 : 1 + copies * _NB].reshape(copies, _NB, 3)
+        self._xquat = self.data.xquat[1 : 1 + copies * _NB].reshape(copies, _NB, 4)
 
     def compute(self, qpos: np.ndarray, qvel: np.ndarray, out: tuple[np.ndarray, ...] | None = None,
                 contacts: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -133,42 +132,61 @@ class BatchKinematics:
         (any float dtype) instead of new ones. `contacts` (N,17), with a model built with
         contacts: filled with each body's floor-contact flag (the character model's contact
         sensors) at that state."""
-        if contacts is not None and not self.contacts:
-            raise ValueError("this kinematics model has no contact sensors")
         n = len(qpos)
         if out is None:
-            out = (np.empty((n, _NB, 3)), np.empty((n, _NB, 4)), np.empty((n, 3)), np.empty((n, self.obs_size)))
-        for start in range(0, n, self.copies):
-            stop = min(start + self.copies, n)
-            self._batch(qpos[start:stop], qvel[start:stop], *(o[start:stop] for o in out))
-            if contacts is not None:
-                contacts[start:stop] = self._contact_flags[: stop - start] > 0
+            out = (np.empty((n, _NB, 3)), np.empty((n, _NB, 4)), np.empty((n, 3)), np.empty((n, OBS_SIZE)))
+        staged = np.empty((n, STAGED_SIZE))
+        self.stage(qpos, out[0], out[1], staged, contacts)
+        heading_observation(qpos, qvel, staged, out[2], out[3])
         return out
 
-    def _batch(self, q: np.ndarray, v: np.ndarray, pos: np.ndarray, quat: np.ndarray, ang: np.ndarray,
-               obs: np.ndarray) -> None:
-        m, d, k, keys = self.model, self.data, len(q), self._keys_at
-        self._char_qpos[:k] = q
-        heading = self._heading_qpos[:k]
-        heading[:, :3] = q[:, :3]
-        xy = np.einsum("ni,kij,nj->nk", q[:, 3:7], _HEADING_FORMS, q[:, 3:7])
-        heading[:, 3] = np.arctan2(xy[:, 1], xy[:, 0])
-        mujoco.mj_kinematics(m, d)
-        if self.contacts:
-            mujoco.mj_collision(m, d)
-        mujoco.mj_sensorPos(m, d)
-        bodies = slice(1, 1 + k * _NB)
-        pos[:] = d.xpos[bodies].reshape(k, _NB, 3)
-        quat[:] = d.xquat[bodies].reshape(k, _NB, 4)
-        ang[:] = np.einsum("nij,nj->ni", self._root_xmat[:k], v[:, 3:6])
-        # root velocities (world) into the heading frame: R_heading^T v
-        vel = np.einsum("nji,nkj->nki", self._heading_xmat[:k], np.stack((v[:, :3], ang), axis=1))
-        sens = d.sensordata[: k * self._nsens].reshape(k, self._nsens)
-        # [root height | root axes | root velocities | joint axes | hinge velocities | key points]
-        obs[:, 0] = q[:, 2]
-        obs[:, 1:7] = sens[:, :6]
-        obs[:, 7:13] = vel.reshape(k, 6)
-        hinges = 7 + keys
-        obs[:, 13:hinges] = sens[:, 6:keys]
-        obs[:, hinges : hinges + QPOS_SIZE - 7] = v[:, 6:]
-        obs[:, hinges + QPOS_SIZE - 7 :] = sens[:, keys:]
+    def stage(self, qpos: np.ndarray, pos: np.ndarray, quat: np.ndarray, staged: np.ndarray,
+              contacts: np.ndarray | None = None) -> None:
+        """The first half of `compute` for qpos (N,38): fills body_pos (N,17,3), body_quat
+        (N,17,4), the staged sensors (N, STAGED_SIZE) that `heading_observation` finishes,
+        and, if given, the contact flags (N,17)."""
+        if contacts is not None and not self.contacts:
+            raise ValueError("this kinematics model has no contact sensors")
+        m, d = self.model, self.data
+        for start in range(0, len(qpos), self.copies):
+            stop = min(start + self.copies, len(qpos))
+            k = stop - start
+            self._char_qpos[:k] = qpos[start:stop]
+            self._origin_qpos[:k] = qpos[start:stop, :3]
+            mujoco.mj_kinematics(m, d)
+            if self.contacts:
+                mujoco.mj_collision(m, d)
+            mujoco.mj_sensorPos(m, d)
+            pos[start:stop] = self._xpos[:k]
+            quat[start:stop] = self._xquat[:k]
+            staged[start:stop] = self._sensors[:k]
+            if contacts is not None:
+                contacts[start:stop] = self._contact_flags[:k] > 0
+
+
+def heading_observation(qpos: np.ndarray, qvel: np.ndarray, staged: np.ndarray, ang: np.ndarray,
+                        obs: np.ndarray) -> None:
+    """The second half of `BatchKinematics.compute`, for any number N of characters at once:
+    qpos (N,38), qvel (N,37) and their staged sensors (N, STAGED_SIZE) -> fills the world-frame
+    root angular velocity `ang` (N,3) and the character observation `obs` (N,140)."""
+    n = len(qpos)
+    axes = staged[:, :9].reshape(n, 3, 3)  # the root's x, y and z axes in the world
+    heading = np.arctan2(axes[:, 0, 1], axes[:, 0, 0])[:, None]
+    cos, sin = np.cos(heading), np.sin(heading)
+    ang_world = np.einsum("nkj,nk->nj", axes, qvel[:, 3:6])  # the root's body-frame angular velocity, turned
+    keys = staged[:, 9 + 6 * _NJ :].reshape(n, _NK, 3)  # relative to the pelvis
+    # root tangent and normal, root linear and angular velocity, key points: into the heading frame
+    vectors = np.concatenate((axes[:, 0:1], axes[:, 2:3], qvel[:, None, :3], ang_world[:, None], keys), axis=1)
+    local = np.empty_like(vectors)
+    x, y = vectors[..., 0], vectors[..., 1]
+    local[..., 0] = cos * x + sin * y
+    local[..., 1] = cos * y - sin * x
+    local[..., 2] = vectors[..., 2]
+    # [root height | root axes | root velocities | joint axes | hinge velocities | key points]
+    hinges = 13 + 6 * _NJ
+    obs[:, 0] = qpos[:, 2]
+    obs[:, 1:13] = local[:, :4].reshape(n, 12)
+    obs[:, 13:hinges] = staged[:, 9 : 9 + 6 * _NJ]
+    obs[:, hinges : hinges + QPOS_SIZE - 7] = qvel[:, 6:]
+    obs[:, hinges + QPOS_SIZE - 7 :] = local[:, 4:].reshape(n, 3 * _NK)
+    ang[:] = ang_world

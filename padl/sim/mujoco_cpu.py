@@ -7,14 +7,17 @@ chunk `substeps` times in C, reading and writing whole state arrays, so no
 Python runs per environment or per substep (`padl.sim.spin_pool` runs the
 threads).
 
-Body poses and the character observation: a stepped chunk's read-out waits
-in a queue; a thread steps chunks while any are left, then takes the waiting
-read-outs, so they fill the time it would otherwise spend waiting for the
-others' last chunks. A thread computes a chunk's read-out with its own
-kinematics-only model holding copies of the character, in one C call
-(`padl.sim.batch_kinematics`), straight into a float32 read-out buffer that
-`get_state` copies once and hands out as views. Every field is bitwise the
-same whatever the threads and chunks.
+Body poses and the character observation: a stepped chunk's kinematics
+waits in a queue; a thread steps chunks while any are left, then takes the
+waiting kinematics, so they fill the time it would otherwise spend waiting for
+the others' last chunks. A thread stages a chunk with its own kinematics-only
+model holding copies of the character (`padl.sim.batch_kinematics`: one C
+call, body poses and sensors copied out); once every chunk is staged, one pass
+over all environments turns the sensors into character observations
+(numpy operations hold the interpreter lock, so they run over whole columns
+once per step rather than per chunk), straight into a float32 read-out buffer
+that `get_state` copies once and hands out as views. Every field is bitwise
+the same whatever the threads and chunks.
 
 Contacts: the model's contact sensors, evaluated by MuJoCo at the start of the
 last substep; for a freshly reset environment, at its reset state by the small
@@ -44,7 +47,7 @@ from padl.cache import BoundedDict
 from padl.character.layout import BODY_NAMES, QPOS_SIZE, default_qpos, layout_from_model
 from padl.character.rotations import quat_rotate
 from padl.sim.base import SimConfig, SimState, Simulator, check_character_first, check_sim_config
-from padl.sim.batch_kinematics import BatchKinematics
+from padl.sim.batch_kinematics import STAGED_SIZE, BatchKinematics, heading_observation
 from padl.sim.scene import SceneConfig, block_body_name, build_scene_model
 from padl.sim.spin_pool import SpinPool
 
@@ -102,7 +105,7 @@ class MujocoCpuSimulator(Simulator):
         self._thread_datas = [[mujoco.MjData(m)] for _ in range(self.threads)]
         self._models = [m] * n
         self._next_chunk = iter(())
-        self._waiting: list[int] = []  # stepped chunks whose read-out is still to do
+        self._waiting: list[int] = []  # stepped chunks whose kinematics are still to stage
         self._chunk_lock = threading.Lock()
         self._read_out = False
         self._clock = np.zeros(n)  # each environment's clock before the step
@@ -130,6 +133,8 @@ class MujocoCpuSimulator(Simulator):
             self._cols[key] = slice(at, at + w)
             at += w
         self._readout = np.zeros((n, at), dtype=np.float32)
+        self._staged = np.zeros((n, STAGED_SIZE))  # the stepped chunks' staged sensors
+        self._tolerance = 0.5 * m.opt.timestep  # s, on the clock's advance by one control step
         self._readout_block_views = self._readout_views(self._readout)
         self._chunk_views = [self._readout_views(self._readout[c]) for c in self._chunks]
         if not all(np.shares_memory(v, self._readout) for views in self._chunk_views for v in views):
@@ -143,12 +148,11 @@ class MujocoCpuSimulator(Simulator):
 
     # --- stepping -------------------------------------------------------------
     # Each thread steps chunks while any are left (one GIL-free rollout call each) and,
-    # on a full step, queues their read-outs; then it takes waiting read-outs, the most
-    # recently stepped first, until none is left: a thread out of chunks to step reads
-    # out the others' chunks instead of waiting for their last ones.
+    # on a full step, queues their kinematics; then it stages waiting chunks, the most
+    # recently stepped first, until none is left: a thread out of chunks to step stages
+    # the others' chunks instead of waiting for their last ones.
     def _thread_job(self, i: int):
         runner, datas, kinematics, nstep = self._rollouts[i], self._thread_datas[i], self._kinematics[i], self.substeps
-        tolerance = 0.5 * self.model.opt.timestep
 
         def job() -> None:
             while True:
@@ -166,11 +170,7 @@ class MujocoCpuSimulator(Simulator):
                             self._waiting.append(k)
                 elif r is not None:
                     c = self._chunks[r]
-                    # a restart sets the clock back to 0; a rollout that stopped early on another warning
-                    # leaves it short: either way the step did not advance by one control step
-                    self._unstable[c] = np.abs(self._state[c, 0] - self._clock[c] - self.control_dt) > tolerance
-                    self._fill_readout(self._state[c], self._readout[c], self._chunk_views[r], kinematics,
-                                       sensors=self._out_sensors[c, -1])
+                    self._stage(self._state[c], self._chunk_views[r], self._staged[c], kinematics)
                 else:
                     return
 
@@ -182,6 +182,12 @@ class MujocoCpuSimulator(Simulator):
         self._next_chunk = iter(range(len(self._chunks)))
         self._waiting.clear()  # none left over from a step that raised
         self._pool.run(self._jobs)
+        if read_out:
+            # a restart sets the clock back to 0; a rollout that stopped early on another warning
+            # leaves it short: either way the step did not advance by one control step
+            self._unstable[:] = np.abs(self._state[:, 0] - self._clock - self.control_dt) > self._tolerance
+            self._finish(self._state, self._readout, self._readout_block_views, self._staged,
+                         sensors=self._out_sensors[:, -1])
 
     def _step(self, pd_targets: Tensor) -> None:
         self._advance(pd_targets, read_out=True)
@@ -190,15 +196,29 @@ class MujocoCpuSimulator(Simulator):
         self._advance(pd_targets, read_out=False)
 
     def _fill_readout(self, states: np.ndarray, out: np.ndarray, views: tuple[np.ndarray, ...],
-                      kinematics: BatchKinematics, sensors: np.ndarray | None = None) -> None:
+                      kinematics: BatchKinematics) -> None:
         """Read-out rows `out` (M, W) of MuJoCo states `states` (M, nstate): body poses, character
-        observations, contact flags, ...; `views` = `_readout_views(out)`. The contact flags come
-        from `sensors` (the rollout's, of those rows) or, if None, are evaluated at those states
-        by the kinematics model."""
+        observations, contact flags (evaluated at those states by `kinematics`, a model with
+        contacts), ...; `views` = `_readout_views(out)`."""
+        staged = np.empty((len(states), STAGED_SIZE))
+        self._stage(states, views, staged, kinematics, contacts=out[:, self._cols["contact"]])
+        self._finish(states, out, views, staged)
+
+    def _stage(self, states: np.ndarray, views: tuple[np.ndarray, ...], staged: np.ndarray,
+               kinematics: BatchKinematics, contacts: np.ndarray | None = None) -> None:
+        """The per-chunk half of a read-out: body poses into `views`, the staged sensors into
+        `staged` (M, STAGED_SIZE), contact flags into `contacts` if given (`BatchKinematics.stage`)."""
+        q0 = self._qpos_at
+        kinematics.stage(states[:, q0 : q0 + QPOS_SIZE], views[0], views[1], staged, contacts)
+
+    def _finish(self, states: np.ndarray, out: np.ndarray, views: tuple[np.ndarray, ...], staged: np.ndarray,
+                sensors: np.ndarray | None = None) -> None:
+        """The rest of a read-out, over all its rows at once: the character observations and root
+        angular velocities from `staged`, qpos, qvel, the blocks' angular velocities and, from
+        `sensors` (the rollout's, of those rows) if given, the contact flags."""
         q0, v0, c = self._qpos_at, self._qvel_at, self._cols
         qpos, qvel = states[:, q0 : q0 + self.model.nq], states[:, v0 : v0 + self.model.nv]
-        flags = None if sensors is not None else out[:, c["contact"]]
-        kinematics.compute(qpos[:, :QPOS_SIZE], qvel[:, : QPOS_SIZE - 1], out=views, contacts=flags)
+        heading_observation(qpos[:, :QPOS_SIZE], qvel[:, : QPOS_SIZE - 1], staged, views[2], views[3])
         out[:, c["qpos"]] = qpos
         out[:, c["qvel"]] = qvel
         if sensors is not None:

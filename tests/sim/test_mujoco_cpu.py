@@ -89,6 +89,30 @@ def test_chunked_stepping_and_read_out_match_one_thread_bitwise():
     assert contacts > 0
 
 
+def test_stepped_observations_staged_by_two_threads_equal_the_torch_observation_of_their_states():
+    """The observation of a step (chunks staged on two threads, then finished over every
+    environment at once) is `compute_character_observation` of the step's own state."""
+    from padl.character.layout import default_layout
+    from padl.character.observation import compute_character_observation, compute_key_points, observation_indices
+    from padl.sim.mujoco_cpu import MujocoCpuSimulator
+
+    idx = observation_indices(default_layout())
+    g = torch.Generator().manual_seed(3)
+    lowest = math.inf
+    with MujocoCpuSimulator(SimConfig(num_envs=7, threads=2), chunk_size=3) as sim:
+        for _ in range(20):
+            sim.step(0.8 * torch.randn(7, 31, generator=g))
+            s = sim.get_state()
+            key = compute_key_points(s.body_pos.double(), s.body_quat.double(), idx.key_bodies,
+                                     idx.key_offsets.double())
+            ref = compute_character_observation(
+                s.root_pos.double(), s.root_quat.double(), s.root_lin_vel.double(), s.root_ang_vel.double(),
+                s.dof_pos.double(), s.dof_vel.double(), key, idx)
+            assert torch.allclose(s.character_obs.double(), ref, atol=1e-4, rtol=1e-5)
+            lowest = min(lowest, float(s.root_pos[:, 2].min()))
+    assert lowest < 0.6  # they fall: turned and tilted poses, not only standing ones
+
+
 def test_a_cached_reset_read_out_equals_a_fresh_one(rng):
     """Resetting to a state reset to before takes its read-out from the cache: bitwise what a
     fresh simulator computes for it."""
