@@ -140,11 +140,12 @@ def _cmd_embed_train(args: argparse.Namespace) -> None:
     from padl.config import apply_overrides, config_to_dict
     from padl.embedding.model import EmbeddingConfig
     from padl.embedding.train import train_embedding
+    from padl.eval.report import standard_skill_texts
 
     overrides = config_to_dict(apply_overrides(EmbeddingConfig(), args.set)) if args.set else None
     metrics = train_embedding(
         Path(args.dataset) if args.dataset else None, Path(args.out), steps=args.steps, seed=args.seed,
-        text_encoder=args.text_encoder, resume=args.resume, overrides=overrides,
+        text_encoder=args.text_encoder, resume=args.resume, overrides=overrides, store_texts=standard_skill_texts(),
     )
     metrics.pop("history", None)
     _emit(metrics, args.json)
@@ -198,9 +199,32 @@ def _cmd_embed_eval(args: argparse.Namespace) -> None:
 
 def _cmd_embed_baseline(args: argparse.Namespace) -> None:
     from padl.embedding.baselines import build_baseline
+    from padl.eval.report import standard_skill_texts
 
-    result = build_baseline(args.kind, Path(args.dataset) if args.dataset else None, Path(args.out), args.text_encoder)
+    result = build_baseline(args.kind, Path(args.dataset) if args.dataset else None, Path(args.out), args.text_encoder,
+                            store_texts=standard_skill_texts())
     _emit(result, args.json)
+
+
+def _cmd_embed_store(args: argparse.Namespace) -> None:
+    from padl.checkpoint import read_checkpoint
+    from padl.embedding.space import default_checkpoint_dir
+    from padl.embedding.text_encoders import make_text_encoder
+    from padl.embedding.text_table import TEXTS_FILE, write_text_table
+    from padl.eval.report import standard_skill_texts
+    from padl.motion.dataset import load_dataset
+
+    folder = Path(args.checkpoint) if args.checkpoint else default_checkpoint_dir()
+    config, _, _ = read_checkpoint(folder)
+    if not isinstance(config.get("text_encoder"), str) or not isinstance(config.get("clip_ids"), list):
+        raise PadlError(f"{folder}: not a skill-embedding checkpoint")
+    if any(not t.strip() for t in args.text):
+        raise PadlError("a --text is empty")
+    recorded = config.get("dataset")
+    dataset = load_dataset(Path(args.dataset) if args.dataset else (Path(recorded) if recorded else None))
+    texts = [c for e in dataset.clips for c in e.captions] + standard_skill_texts() + list(args.text)
+    stored = write_text_table(folder, make_text_encoder(config["text_encoder"]), texts)
+    _emit({"out": str((folder / TEXTS_FILE).resolve()), "encoder": config["text_encoder"], "texts": stored}, args.json)
 
 
 def _cmd_train(args: argparse.Namespace) -> int | None:

@@ -173,6 +173,13 @@ def build_parser() -> argparse.ArgumentParser:
     bl.add_argument("--out", required=True, help="checkpoint folder to write")
     bl.add_argument("--text-encoder", default="minilm", help="minilm, st:/path or clip:/path")
     bl.set_defaults(func=c._cmd_embed_baseline)
+    st = embed_sub.add_parser("store", parents=[shared.json_],
+                              help="keep the text encoder's outputs for the captions and standard skill commands "
+                                   "beside a checkpoint, so those need no text encoder")
+    st.add_argument("--checkpoint", help="embedding checkpoint (default: the shipped one)")
+    st.add_argument("--dataset", help="dataset folder (default: the checkpoint's)")
+    st.add_argument("--text", action="append", default=[], metavar="TEXT", help="another text to keep (repeatable)")
+    st.set_defaults(func=c._cmd_embed_store)
 
     train = sub.add_parser(
         "train", parents=[shared.json_, shared.emb, shared.dev, shared.phys],

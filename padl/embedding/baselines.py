@@ -4,6 +4,7 @@ captions' latents. Checkpoints have the same layout and query interface as train
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import torch
@@ -12,6 +13,7 @@ import torch.nn.functional as F
 from padl.checkpoint import write_checkpoint
 from padl.embedding.space import SkillSpace, evaluate
 from padl.embedding.text_encoders import TextEncoder, make_text_encoder
+from padl.embedding.text_table import write_text_table
 from padl.errors import PadlError
 from padl.motion.dataset import default_dataset_dir, load_dataset
 
@@ -30,7 +32,9 @@ def fit_pca(x: torch.Tensor, dim: int) -> tuple[torch.Tensor, torch.Tensor]:
 
 
 def build_baseline(kind: str, dataset_dir: Path | None, out: Path, text_encoder: str = "minilm",
-                   encoder: TextEncoder | None = None) -> dict:
+                   encoder: TextEncoder | None = None, store_texts: Sequence[str] = ()) -> dict:
+    """A raw or PCA baseline checkpoint in `out`, with the text encoder's outputs for the
+    captions and `store_texts` stored beside it."""
     if kind not in ("raw", "pca"):
         raise PadlError(f"unknown baseline {kind!r} (raw or pca)")
     dataset = load_dataset(dataset_dir)
@@ -49,4 +53,5 @@ def build_baseline(kind: str, dataset_dir: Path | None, out: Path, text_encoder:
     config = {"kind": kind, "text_encoder": encoder.name, "dataset": root, "clip_ids": list(captions)}
     metrics = evaluate(SkillSpace(config, tensors, encoder), captions)
     write_checkpoint(out, config, tensors, metrics)
+    write_text_table(out, encoder, [c for caps in captions.values() for c in caps] + list(store_texts))
     return {"out": str(out.resolve()), "kind": kind, **metrics}

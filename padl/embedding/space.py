@@ -14,6 +14,7 @@ from padl.checkpoint import read_checkpoint
 from padl.embedding.features import clip_windows
 from padl.embedding.model import SkillEmbeddingModel, embedding_config_from_saved, masked_mse
 from padl.embedding.text_encoders import TextEncoder, make_text_encoder
+from padl.embedding.text_table import stored_or_live_encoder
 from padl.errors import PadlError
 
 KINDS = ("autoencoder", "raw", "pca")
@@ -48,6 +49,8 @@ class SkillSpace:
     def load(cls, path: str | Path | None = None, text_encoder: TextEncoder | None = None) -> "SkillSpace":
         path = Path(path) if path is not None else default_checkpoint_dir()
         config, tensors, _ = read_checkpoint(path)
+        if text_encoder is None and isinstance(config.get("text_encoder"), str):
+            text_encoder = stored_or_live_encoder(path, config["text_encoder"])  # its texts.pt, if any
         return cls(config, tensors, text_encoder)
 
     @property

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import torch
@@ -15,6 +16,7 @@ from padl.embedding.features import clip_features, sample_windows
 from padl.embedding.model import EmbeddingConfig, SkillEmbeddingModel, is_legacy_embedding_config, masked_mse
 from padl.embedding.space import SkillSpace, evaluate
 from padl.embedding.text_encoders import TextEncoder, make_text_encoder
+from padl.embedding.text_table import write_text_table
 from padl.errors import PadlError
 from padl.motion.dataset import default_dataset_dir, load_dataset
 from padl.motion.library import MotionLibrary
@@ -137,8 +139,10 @@ def check_resumable(path: Path, config: dict) -> None:
 def train_embedding(
     dataset_dir: Path | None, out: Path, steps: int | None = None, seed: int = 0, text_encoder: str = "minilm",
     resume: bool = False, overrides: dict | None = None, encoder: TextEncoder | None = None,
+    store_texts: Sequence[str] = (),
 ) -> dict:
-    """Train (or, with `resume`, continue) a skill embedding in `out` up to `steps` total steps."""
+    """Train (or, with `resume`, continue) a skill embedding in `out` up to `steps` total steps;
+    at the end, store the text encoder's outputs for the captions and `store_texts` beside it."""
     if resume:
         config, _, _ = read_checkpoint(out)
         check_resumable(out, config)
@@ -171,4 +175,6 @@ def train_embedding(
         if trainer.step % cfg.checkpoint_every == 0 and trainer.step < cfg.steps:
             trainer.save(out)
     bar.close()
-    return trainer.save(out, final=True)
+    metrics = trainer.save(out, final=True)
+    write_text_table(out, trainer.text_encoder, [c for e in trainer.dataset.clips for c in e.captions] + list(store_texts))
+    return metrics

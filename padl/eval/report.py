@@ -26,6 +26,14 @@ INTERPOLATIONS = (("walk forward", "sprint"), ("walk forward", "sneak forward"))
 COMMAND_SETS = ("command_eval.yaml", "command_heldout.yaml", "command_refuse.yaml", "command_plans.yaml")
 
 
+def standard_skill_texts() -> list[str]:
+    """The skill commands of the standard measurements: the task skills, the interpolations' ends
+    and the default skill of a task command (what `padl embed store` keeps beside a skill space)."""
+    from padl.control.controller import DEFAULT_SKILL
+
+    return list(dict.fromkeys([DEFAULT_SKILL, *SKILLS, *(t for pair in INTERPOLATIONS for t in pair)]))
+
+
 @dataclass
 class ReportRequest:
     out: Path

@@ -11,6 +11,7 @@ from padl.embedding.baselines import build_baseline
 from padl.embedding.model import EmbeddingConfig, SkillEmbeddingModel
 from padl.embedding.space import SkillSpace
 from padl.embedding.text_encoders import make_text_encoder
+from padl.embedding.text_table import read_text_table
 from padl.embedding.train import EmbeddingTrainer, train_embedding
 from padl.errors import PadlError
 from padl.motion.clip import Clip, save_clip
@@ -92,6 +93,8 @@ def test_checkpoint_round_trip_without_text_encoder_weights(tiny_dataset, minilm
     assert keys and not any("text_encoder" in k or "word_embeddings" in k or "bert" in k for k in keys)
     assert all(k.startswith(("encoder.", "decoder.", "text_head.", "feature_")) for k in keys)
     assert (out / "model.pt").stat().st_size < 5_000_000  # MiniLM alone is 90 MB
+    stored_by, table = read_text_table(out)  # the encoder's outputs for the captions, beside the weights
+    assert stored_by == "minilm" and set(table) == {c for caps in CAPTIONS.values() for c in caps}
     torch.load(out / "model.pt", weights_only=True)
     space = SkillSpace.load(out, minilm)
     assert space.clip_latents.shape == (3, 128)
@@ -114,7 +117,8 @@ def test_resume_continues_exactly(tiny_dataset, minilm, tmp_path):
 
 def test_baselines_share_the_query_interface(tiny_dataset, minilm, tmp_path):
     raw = build_baseline("raw", tiny_dataset, tmp_path / "raw", encoder=minilm)
-    pca = build_baseline("pca", tiny_dataset, tmp_path / "pca", encoder=minilm)
+    pca = build_baseline("pca", tiny_dataset, tmp_path / "pca", encoder=minilm, store_texts=["walk forward"])
+    assert set(read_text_table(tmp_path / "pca")[1]) == {"walk forward", *(c for caps in CAPTIONS.values() for c in caps)}
     assert raw["caption_top1"] == 1.0 and pca["kind"] == "pca" and pca["recon_mse"] is None
     s_raw, s_pca = SkillSpace.load(tmp_path / "raw", minilm), SkillSpace.load(tmp_path / "pca", minilm)
     assert s_raw.dim == 384 and s_pca.dim == 128
