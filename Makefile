@@ -7,7 +7,12 @@ export MUJOCO_GL ?= osmesa
 # pytest-xdist processes for `make test`; each test file runs whole in one of them
 TEST_WORKERS ?= 2
 
-.PHONY: setup demo test bench clean
+# `make gpu-wheels`: what scripts/gpu_check.sh installs on a GPU machine without network whose
+# Python (GPU_PYTHON, x86-64 Linux) has torch, jax and the rest but no MuJoCo; versions from constraints.txt
+GPU_PYTHON ?= 3.12
+GPU_WHEELS := mujoco-core mujoco-mjx trimesh glfw PyOpenGL
+
+.PHONY: setup demo test bench clean gpu-wheels
 
 setup: $(STAMP)
 
@@ -26,6 +31,13 @@ test: setup
 
 bench: setup
 	$(BIN)/python benchmarks/sim_throughput.py
+
+gpu-wheels: setup
+	rm -rf wheels && $(BIN)/python -m pip download --quiet --no-deps --only-binary=:all: -c constraints.txt \
+	  --python-version $(GPU_PYTHON) --implementation cp --platform manylinux_2_28_x86_64 \
+	  --platform manylinux_2_27_x86_64 --platform manylinux_2_17_x86_64 --platform manylinux2014_x86_64 \
+	  -d wheels $(GPU_WHEELS)
+	du -sh wheels
 
 clean:
 	rm -rf $(VENV) outputs .pytest_cache padl.egg-info
