@@ -121,11 +121,21 @@ class _RolloutReference:
         self.runner.close()
 
 
+def warm_up_step(sim) -> None:
+    """One control step towards the current joint angles, then every state back as it was: a
+    backend that compiles its step (mjx) compiles, or loads from its cache, here rather than in
+    the timed part of a measurement, which then starts where it would have started."""
+    saved = sim.save_physics_state()
+    sim.step(sim.get_state().dof_pos.float())
+    sim.synchronize()
+    sim.restore_physics_state(saved)
+
+
 def bench_train(num_envs: int, samples: int, device: str = "cpu", preset: str = "cpu", threads: int = 0,
                 seed: int = 0, backend: str = "mujoco_cpu") -> dict:
     """End-to-end training samples/s: a fresh skill-task run of `samples` control samples (in a
     temporary folder, deleted after) with the learner on `device` and the physics on `backend`
-    (mujoco_cpu: on `threads` threads)."""
+    (mujoco_cpu: on `threads` threads), timed after one warm-up step (`warm_up_step`)."""
     import tempfile
     from pathlib import Path
 
@@ -142,6 +152,7 @@ def bench_train(num_envs: int, samples: int, device: str = "cpu", preset: str = 
     library = MotionLibrary(load_dataset())
     sim, env = make_run_env(cfg, library, load_clip_latents(None, library.clip_ids), threads=threads, backend=backend)
     with tempfile.TemporaryDirectory() as tmp, sim:
+        warm_up_step(sim)  # the first step's compilation is not training throughput
         metrics = train(env, cfg, Path(tmp) / "run", progress=False, device=dev)
     return {"backend": backend, "num_envs": num_envs, "samples": metrics["samples"], "device": str(dev),
             "preset": preset, "threads": getattr(sim, "threads", None), "wall_s": metrics["wall_s"],

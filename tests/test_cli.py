@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from padl.cli import main
 from padl.motion.dataset import default_dataset_dir
@@ -206,6 +207,25 @@ def test_bench_train_json(capsys, bench_backend):
     assert out["samples"] == 256 and out["device"] == "cpu" and out["backend"] == bench_backend
     assert out["threads"] == (1 if bench_backend == "mujoco_cpu" else None)
     assert out["train_samples_per_s"] > 0
+
+
+def test_the_warm_up_step_leaves_every_state_as_it_was(bench_backend):
+    from padl.bench import warm_up_step
+    from padl.sim import SimConfig, make_simulator
+
+    with make_simulator(SimConfig(backend=bench_backend, num_envs=4)) as sim:
+        qpos = sim.get_state().character_qpos().clone()
+        qpos[:, 7:] += 0.3  # targets away from the state: the step moves the joints
+        sim.reset(torch.arange(4), qpos, torch.zeros(4, 37, dtype=torch.float64))
+        before = sim.get_state()
+        sim.step(before.dof_pos.float() - 0.5)
+        moved = sim.get_state()
+        sim.reset(torch.arange(4), qpos, torch.zeros(4, 37, dtype=torch.float64))
+        warm_up_step(sim)
+        after = sim.get_state()
+    assert not torch.allclose(moved.dof_pos, before.dof_pos, atol=1e-3)  # a step does move them
+    for name in ("root_pos", "root_quat", "dof_pos", "dof_vel", "body_pos", "body_contact"):
+        assert torch.equal(getattr(after, name), getattr(before, name)), name
 
 
 def _subparsers(parser):
