@@ -39,13 +39,20 @@ class TextEncoder:
         missing = [t for t in dict.fromkeys(texts) if t not in rows]
         for start in range(0, len(missing), self.batch_size):
             chunk = missing[start : start + self.batch_size]
-            with torch.inference_mode():
-                out = self._encode_batch(chunk).float().cpu()
-            for text, row in zip(chunk, out):
+            for text, row in zip(chunk, self._run(chunk)):
                 rows[text] = self._cache[text] = row.clone()
         if not texts:
             return torch.zeros(0, self.dim)
         return torch.stack([rows[t] for t in texts])
+
+    def encode_alone(self, text: str) -> Tensor:
+        """(D,) float32: `text` encoded by itself, never from the cache (where it may have come
+        from a batch, whose padding can move the last bits)."""
+        return self._run([text])[0].clone()
+
+    def _run(self, texts: list[str]) -> Tensor:
+        with torch.inference_mode():
+            return self._encode_batch(texts).float().cpu()
 
     def _encode_batch(self, texts: list[str]) -> Tensor:
         raise NotImplementedError

@@ -29,7 +29,7 @@ def write_text_table(folder: Path, encoder: TextEncoder, texts: Iterable[str]) -
     """Encode each distinct text alone and write `folder`/texts.pt (under a temporary name,
     then renamed). -> the number of texts stored."""
     unique = [t for t in dict.fromkeys(texts) if t.strip()]
-    rows = torch.stack([encoder.encode([t])[0] for t in unique]) if unique else torch.zeros(0, encoder.dim)
+    rows = torch.stack([encoder.encode_alone(t) for t in unique]) if unique else torch.zeros(0, encoder.dim)
     folder = Path(folder)
     tmp = folder / f".{TEXTS_FILE}.partial"
     try:
@@ -67,10 +67,6 @@ class StoredTextEncoder(TextEncoder):
         self._make = make
         self._live: TextEncoder | None = None
         self.dim = int(next(iter(table.values())).numel())
-
-    @property
-    def stored(self) -> list[str]:
-        return list(self._table)
 
     def _encode_batch(self, texts: list[str]) -> Tensor:
         missing = [t for t in texts if t not in self._table]

@@ -78,6 +78,21 @@ def test_a_text_the_table_lacks_goes_to_the_encoder_built_once(space_copy, minil
         ["walk forward", "crawl on hands and knees", "do a cartwheel"]), atol=1e-6)
 
 
+def test_stored_rows_are_each_text_encoded_alone_even_after_a_batch(space_copy):
+    class BatchShaped(TextEncoder):  # like padding: a row depends on the batch it was encoded in
+        dim = 2
+
+        def _encode_batch(self, texts):
+            return torch.tensor([[len(t), len(texts)] for t in texts], dtype=torch.float32)
+
+    encoder = BatchShaped("minilm")
+    encoder.encode(["walk forward", "run forward", "sprint"])  # cached from a batch of three
+    write_text_table(space_copy, encoder, ["walk forward", "sprint"])
+    _, table = read_text_table(space_copy)
+    assert torch.equal(table["walk forward"], torch.tensor([12.0, 1.0]))
+    assert torch.equal(table["sprint"], torch.tensor([6.0, 1.0]))
+
+
 def test_a_table_of_another_encoder_is_not_used(space_copy, monkeypatch):
     class Other(TextEncoder):
         dim = 384
