@@ -173,15 +173,21 @@ def _cmd_embed_encode(args: argparse.Namespace) -> None:
     _emit({"latent": [round(float(v), 7) for v in latent]}, args.json)
 
 
+def _space_dataset(dataset: str | None, config: dict):
+    """The dataset a skill-space command reads: --dataset, else the checkpoint's, else the built-in one."""
+    from padl.motion.dataset import load_dataset
+
+    recorded = config.get("dataset")
+    return load_dataset(Path(dataset) if dataset else (Path(recorded) if recorded else None))
+
+
 def _cmd_embed_eval(args: argparse.Namespace) -> None:
     from padl.embedding.features import clip_features
     from padl.embedding.space import SkillSpace, evaluate
-    from padl.motion.dataset import load_dataset
     from padl.motion.library import MotionLibrary
 
     space = SkillSpace.load(args.checkpoint)
-    recorded = space.config.get("dataset")
-    dataset = load_dataset(Path(args.dataset) if args.dataset else (Path(recorded) if recorded else None))
+    dataset = _space_dataset(args.dataset, space.config)
     captions = {e.id: e.captions for e in dataset.clips}
     if args.captions:
         from padl.motion.importers import load_captions
@@ -212,7 +218,6 @@ def _cmd_embed_store(args: argparse.Namespace) -> None:
     from padl.embedding.text_encoders import make_text_encoder
     from padl.embedding.text_table import TEXTS_FILE, write_text_table
     from padl.eval.report import standard_skill_texts
-    from padl.motion.dataset import load_dataset
 
     folder = Path(args.checkpoint) if args.checkpoint else default_checkpoint_dir()
     config, _, _ = read_checkpoint(folder)
@@ -220,9 +225,7 @@ def _cmd_embed_store(args: argparse.Namespace) -> None:
         raise PadlError(f"{folder}: not a skill-embedding checkpoint")
     if any(not t.strip() for t in args.text):
         raise PadlError("a --text is empty")
-    recorded = config.get("dataset")
-    dataset = load_dataset(Path(args.dataset) if args.dataset else (Path(recorded) if recorded else None))
-    texts = [c for e in dataset.clips for c in e.captions] + standard_skill_texts() + list(args.text)
+    texts = _space_dataset(args.dataset, config).captions() + standard_skill_texts() + list(args.text)
     stored = write_text_table(folder, make_text_encoder(config["text_encoder"]), texts)
     _emit({"out": str((folder / TEXTS_FILE).resolve()), "encoder": config["text_encoder"], "texts": stored}, args.json)
 

@@ -32,7 +32,7 @@ class EmbeddingTrainer:
         self.captions = {e.id: e.captions for e in self.dataset.clips}
         caption_clip = torch.tensor([k for k, e in enumerate(self.dataset.clips) for _ in e.captions])
         self.clip_captions = [torch.nonzero(caption_clip == k)[:, 0] for k in range(len(self.dataset.clips))]
-        self.caption_embeddings = self.text_encoder.encode([c for e in self.dataset.clips for c in e.captions])
+        self.caption_embeddings = self.text_encoder.encode(self.dataset.captions())
         allf = torch.cat(self.features)
         torch.manual_seed(cfg.seed)
         self.model = SkillEmbeddingModel(allf.shape[1], self.caption_embeddings.shape[1], cfg)
@@ -176,5 +176,5 @@ def train_embedding(
             trainer.save(out)
     bar.close()
     metrics = trainer.save(out, final=True)
-    write_text_table(out, trainer.text_encoder, [c for e in trainer.dataset.clips for c in e.captions] + list(store_texts))
+    write_text_table(out, trainer.text_encoder, trainer.dataset.captions() + list(store_texts))
     return metrics

@@ -42,6 +42,10 @@ class Dataset:
                 return e
         raise PadlError(f"no clip {clip_id!r} in {self.root} (clips: {', '.join(e.id for e in self.clips)})")
 
+    def captions(self) -> list[str]:
+        """Every clip's captions, clip by clip."""
+        return [c for e in self.clips for c in e.captions]
+
     def clip_path(self, entry: ClipEntry) -> Path:
         return self.root / entry.file
 

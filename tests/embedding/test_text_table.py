@@ -116,7 +116,7 @@ def test_a_damaged_table_is_one_error(space_copy):
 
 def test_the_shipped_table_holds_the_captions_and_standard_commands_as_the_encoder_gives_them(minilm):
     name, table = read_text_table(default_checkpoint_dir())
-    captions = [c for e in load_dataset().clips for c in e.captions]
+    captions = load_dataset().captions()
     assert name == "minilm" and set(table) == set(captions) | set(standard_skill_texts())
     for text, row in table.items():  # a table the encoder no longer agrees with fails here
         assert torch.allclose(row, minilm.encode([text])[0], atol=1e-5), text
