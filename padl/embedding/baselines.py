@@ -53,5 +53,5 @@ def build_baseline(kind: str, dataset_dir: Path | None, out: Path, text_encoder:
     config = {"kind": kind, "text_encoder": encoder.name, "dataset": root, "clip_ids": list(captions)}
     metrics = evaluate(SkillSpace(config, tensors, encoder), captions)
     write_checkpoint(out, config, tensors, metrics)
-    write_text_table(out, encoder, [c for caps in captions.values() for c in caps] + list(store_texts))
+    write_text_table(out, encoder, dataset.captions() + list(store_texts))
     return {"out": str(out.resolve()), "kind": kind, **metrics}
