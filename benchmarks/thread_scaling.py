@@ -48,7 +48,7 @@ def main() -> None:
     for threads in args.threads or thread_counts(os.cpu_count() or 1):
         row = {"threads": threads, **bench_sim(args.num_envs, args.seconds, threads=threads)}
         if args.train_samples:
-            trained = bench_train(args.num_envs, args.train_samples, args.device, args.preset, threads)
+            trained = bench_train(args.num_envs, args.train_samples, args.device, args.preset, threads, sim_seconds=0)
             row.update(train_samples_per_s=trained["train_samples_per_s"], device=trained["device"], preset=args.preset)
         print(json.dumps(row), flush=True)
 

@@ -131,29 +131,49 @@ def warm_up_step(sim) -> None:
     sim.restore_physics_state(saved)
 
 
-def bench_train(num_envs: int, samples: int, device: str = "cpu", preset: str = "cpu", threads: int = 0,
-                seed: int = 0, backend: str = "mujoco_cpu") -> dict:
-    """End-to-end training samples/s: a fresh skill-task run of `samples` control samples (in a
-    temporary folder, deleted after) with the learner on `device` and the physics on `backend`
-    (mujoco_cpu: on `threads` threads), timed after one warm-up step (`warm_up_step`)."""
+def bench_train(num_envs: int | None, samples: int, device: str = "cpu", preset: str = "cpu", threads: int = 0,
+                seed: int = 0, backend: str = "mujoco_cpu", recipe: str | None = None,
+                overrides: list[str] | None = None, sim_seconds: float = 5.0) -> dict:
+    """End-to-end training samples/s of a run of `samples` control samples (in a temporary folder,
+    deleted after) with the learner on `device` and the physics on `backend` (mujoco_cpu: on
+    `threads` threads), timed after one warm-up step (`warm_up_step`), with where the time went.
+
+    Without `recipe`: a fresh skill-task run at the defaults (`preset`'s networks). With it: the
+    recipe's settings (task, environments, PPO, networks, clip weights), warm-started from its
+    documented start (`padl.rl.recipe.recipe_start`; from scratch where there is none);
+    `num_envs` (None: the recipe's) and `overrides` (`--set`) change it. Before the run,
+    `bench_sim` measures the environment step at the same number of environments in this
+    process for `sim_seconds` each (0: skipped), and `train_over_env` is the ratio."""
     import tempfile
     from pathlib import Path
 
     from padl.embedding.space import load_clip_latents
     from padl.motion.dataset import load_dataset
     from padl.motion.library import MotionLibrary
-    from padl.rl.config import TrainConfig, make_run_env
+    from padl.rl.config import make_run_env
     from padl.rl.device import resolve_device
-    from padl.rl.networks import NetworkConfig
+    from padl.rl.launch import read_init
+    from padl.rl.recipe import recipe_start, resolve_config
     from padl.rl.trainer import train
 
     dev = resolve_device(device)
-    cfg = TrainConfig(num_envs=num_envs, samples=samples, seed=seed, network=NetworkConfig(preset=preset))
+    cfg = resolve_config(recipe, preset, overrides, num_envs=num_envs, samples=samples, seed=seed)
+    cfg.snapshot_samples, cfg.checkpoint_s = 0, 1e9  # nothing written while timed
+    start = recipe_start(recipe) if recipe is not None else None
+    init, init_task = read_init(start, cfg) if start is not None else (None, None)
+    env_rate = None
+    if sim_seconds > 0:
+        torch.set_num_threads(1)  # as `padl bench sim`: the simulator's threads own the cores
+        env_rate = bench_sim(cfg.num_envs, sim_seconds, threads=threads, seed=seed, backend=backend)["env_samples_per_s"]
     library = MotionLibrary(load_dataset())
     sim, env = make_run_env(cfg, library, load_clip_latents(None, library.clip_ids), threads=threads, backend=backend)
     with tempfile.TemporaryDirectory() as tmp, sim:
         warm_up_step(sim)  # the first step's compilation is not training throughput
-        metrics = train(env, cfg, Path(tmp) / "run", progress=False, device=dev)
-    return {"backend": backend, "num_envs": num_envs, "samples": metrics["samples"], "device": str(dev),
-            "preset": preset, "threads": getattr(sim, "threads", None), "wall_s": metrics["wall_s"],
-            "train_samples_per_s": metrics["samples_per_s"]}
+        metrics = train(env, cfg, Path(tmp) / "run", progress=False, device=dev, init=init, init_task=init_task)
+    rate = metrics["samples_per_s"]
+    phases = {k: v for k, v in metrics["phases"].items() if k != "total_us"}
+    return {"backend": backend, "num_envs": cfg.num_envs, "samples": metrics["samples"], "device": str(dev),
+            "preset": preset, "recipe": recipe, "task": cfg.task, "start": str(start) if start else None,
+            "threads": getattr(sim, "threads", None), "wall_s": metrics["wall_s"], "train_samples_per_s": rate,
+            **phases, "env_samples_per_s": env_rate,
+            "train_over_env": round(rate / env_rate, 4) if env_rate else None}

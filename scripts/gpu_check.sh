@@ -100,7 +100,7 @@ if [ "$MJX" = 1 ]; then
     --seconds $TIMED_S --json
   for preset in $PRESETS; do
     step "mjx-train-$preset" $LIMIT_S "$OUT/scale.jsonl" $PY -m padl bench train --backend mjx --device "$DEVICE" \
-      --num-envs $BIG --samples $MJX_SAMPLES --preset $preset --json
+      --num-envs $BIG --samples $MJX_SAMPLES --preset $preset --sim-seconds 0 --json
   done
 fi
 for preset in $PRESETS; do

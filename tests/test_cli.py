@@ -201,12 +201,28 @@ def test_benchmark_scripts_refuse_bad_input_as_the_cli_does(tmp_path):
 def test_bench_train_json(capsys, bench_backend):
     """A short training run end to end on each physics backend."""
     assert main(["bench", "train", "--num-envs", "4", "--samples", "256", "--device", "cpu", "--threads", "1",
-                 "--backend", bench_backend, "--json"]) == 0
+                 "--backend", bench_backend, "--sim-seconds", "0", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"backend", "num_envs", "samples", "device", "preset", "threads", "wall_s", "train_samples_per_s"}
+    assert set(out) == {"backend", "num_envs", "samples", "device", "preset", "threads", "wall_s", "train_samples_per_s",
+                        "recipe", "task", "start", "physics_us", "rollout_other_us", "update_ppo_us", "update_disc_us",
+                        "env_samples_per_s", "train_over_env"}
     assert out["samples"] == 256 and out["device"] == "cpu" and out["backend"] == bench_backend
     assert out["threads"] == (1 if bench_backend == "mujoco_cpu" else None)
-    assert out["train_samples_per_s"] > 0
+    assert out["train_samples_per_s"] > 0 and out["task"] == "skill" and out["recipe"] is None
+    assert out["env_samples_per_s"] is None and out["train_over_env"] is None  # --sim-seconds 0: not measured
+
+
+def test_bench_train_with_a_recipe_names_where_the_time_goes(capsys):
+    """The recipe's task and start; the phases' microseconds add up to about the sample's cost."""
+    assert main(["bench", "train", "--recipe", "location", "--num-envs", "4", "--samples", "256", "--threads", "1",
+                 "--set", "ppo.horizon=8", "--sim-seconds", "0.3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["task"] == "location" and out["num_envs"] == 4 and out["samples"] == 256
+    assert out["start"].endswith("policies/skill")  # the location recipe's documented start
+    phases = sum(out[k] for k in ("physics_us", "rollout_other_us", "update_ppo_us", "update_disc_us"))
+    assert 0.5 * 1e6 / out["train_samples_per_s"] <= phases <= 1.01 * 1e6 / out["train_samples_per_s"]
+    assert out["env_samples_per_s"] > 0
+    assert out["train_over_env"] == pytest.approx(out["train_samples_per_s"] / out["env_samples_per_s"], abs=1e-4)
 
 
 def test_the_warm_up_step_leaves_every_state_as_it_was(bench_backend):

@@ -53,8 +53,8 @@ def _cmd_bench_sim(args: argparse.Namespace) -> None:
 def _cmd_bench_train(args: argparse.Namespace) -> None:
     from padl.bench import bench_train
 
-    _emit(bench_train(args.num_envs, args.samples, args.device, args.preset, args.threads, args.seed, args.backend),
-          args.json)
+    _emit(bench_train(args.num_envs, args.samples, args.device, args.preset, args.threads, args.seed, args.backend,
+                      recipe=args.recipe, overrides=args.set, sim_seconds=args.sim_seconds), args.json)
 
 
 def _cmd_render(args: argparse.Namespace) -> None:

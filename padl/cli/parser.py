@@ -61,6 +61,16 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not 0 <= value <= 1e7:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1e7], got {text}")
+    return value
+
+
 class _Shared:
     """The flags several commands take, as parent parsers: one definition each."""
 
@@ -105,9 +115,14 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=c._cmd_bench_sim)
     bt = bench_sub.add_parser(
         "train", parents=[shared.json_, shared.thr, shared.dev, shared.phys],
-        help="end-to-end training samples/s (a fresh skill-task run)"
+        help="end-to-end training samples/s, where the time goes, and its ratio to the environment step"
     )
-    bt.add_argument("--num-envs", type=_num_envs, default=64, help="parallel environments (default 64)")
+    bt.add_argument("--recipe", help="train with this recipe's settings from its documented start (default: a fresh "
+                    "skill-task run at the defaults)")
+    bt.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override after the recipe")
+    bt.add_argument("--sim-seconds", type=_non_negative_float, default=5.0,
+                    help="seconds of each `bench sim` measurement at the same environment count (0: skip)")
+    bt.add_argument("--num-envs", type=_num_envs, default=None, help="parallel environments (default: the recipe's, or 64)")
     bt.add_argument("--samples", type=_positive_int, default=65536, help="control samples to train (default 65536)")
     bt.add_argument("--preset", choices=["cpu", "paper"], default="cpu", help="network sizes (default cpu)")
     bt.add_argument("--seed", type=_seed, default=0, help="seed of the run")

@@ -12,6 +12,7 @@ truncated after `episode_s` seconds.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import torch
@@ -113,6 +114,7 @@ class TaskEnv:
         self.ref_start = torch.zeros(self.num_envs, dtype=torch.float64)  # clip time the episode started at
         self.tracked = torch.zeros(self.num_envs, dtype=torch.bool)  # started from the clip (RSI)
         self.compute_tracking = self.tracking.weight > 0  # only a run that weights it pays for it
+        self.physics_s = 0.0  # wall seconds spent in the simulator's step so far (training's phase timing)
 
     def tracking_reward(self, state: SimState, clips: Tensor, steps: Tensor) -> Tensor:
         """(N,) the tracking reward (TrackingConfig) against the clip's pose and root velocity at
@@ -193,7 +195,10 @@ class TaskEnv:
     @torch.no_grad()
     def step(self, actions: Tensor) -> EnvStep:
         prev_obs, clips, latents = self._char_obs, self.clips.clone(), self.clip_latents[self.clips]
-        self.sim.step(action_to_pd_targets(actions, self.actions))
+        targets = action_to_pd_targets(actions, self.actions)
+        t0 = time.perf_counter()
+        self.sim.step(targets)
+        self.physics_s += time.perf_counter() - t0
         state = self.sim.get_state()
         next_obs = observe_state(state, self.obs_indices)
         self.steps += 1

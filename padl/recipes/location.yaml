@@ -5,10 +5,15 @@
 #   padl train --recipe location --init RUNS/skill_run --out RUNS/location
 task: location
 samples: 3500000
-num_envs: 64
+num_envs: 256
 clip_weights: {"*": 0.05, walk: 1.0, jog: 1.0, run: 1.0, stealthy_walk: 1.0, zombie_walk: 1.0}
 ppo:
+  minibatches: 16
+  value_epochs: 2
   lr: 5.0e-05
+discriminator:
+  epochs: 1
+  gp_fraction: 0.25
 network:
   log_std_lower_body: -3.5
 reward:

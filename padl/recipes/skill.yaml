@@ -4,9 +4,15 @@
 #   padl train --recipe skill --init RUNS/skill_run --out RUNS/skill
 task: skill
 samples: 12000000
-num_envs: 64
+num_envs: 256
 snapshot_samples: 2000000
 clip_weights: {"*": 0.5, walk: 1.0, jog: 1.0, run: 1.0, stealthy_walk: 1.0, zombie_walk: 1.0}
+ppo:
+  minibatches: 16
+  value_epochs: 2
+discriminator:
+  epochs: 1
+  gp_fraction: 0.25
 network:
   log_std_lower_body: -3.5
 reward:

@@ -5,12 +5,17 @@
 #   padl train --recipe strike --init RUNS/strike_rsi50 --out RUNS/strike
 task: strike
 samples: 3000000
-num_envs: 64
+num_envs: 256
 snapshot_samples: 250000
 clip_weights: {"*": 0.05, walk: 1.0, jog: 1.0, run: 1.0, kick: 0.6, punch: 0.3, spinkick: 0.3,
                stealthy_walk: 0.3, zombie_walk: 0.3}
 ppo:
+  minibatches: 16
+  value_epochs: 2
   lr: 2.0e-05
+discriminator:
+  epochs: 1
+  gp_fraction: 0.25
 network:
   log_std_lower_body: -3.5
 env:

@@ -20,7 +20,8 @@ class PPOConfig:
     """The PPO update (`ppo:` in a recipe)."""
 
     horizon: int = 32  # control steps of every environment per rollout
-    epochs: int = 4  # passes over each rollout
+    epochs: int = 4  # passes of the policy over each rollout
+    value_epochs: int = 0  # passes of the value network over each rollout, the first ones (0: epochs)
     minibatches: int = 4  # minibatches per pass
     lr: float = 2e-5  # Adam step of the policy and value networks
     clip: float = 0.2  # clipped-surrogate epsilon
@@ -29,6 +30,13 @@ class PPOConfig:
     value_coef: float = 1.0  # weight of the value loss
     grad_clip: float = 1.0  # global gradient-norm clip of the policy and value networks
     update_threads: int = 0  # torch threads of the update phase (0: one per core); rollouts use 1
+    fused_adam: bool = False  # Adam's fused implementation (one kernel over all parameters) for every optimiser
+
+    def __post_init__(self):
+        if self.epochs < 1 or self.minibatches < 1 or self.horizon < 1:
+            raise PadlError("ppo.epochs, ppo.minibatches and ppo.horizon must be >= 1")
+        if not 0 <= self.value_epochs <= self.epochs:
+            raise PadlError(f"ppo.value_epochs must be 0 (all) to ppo.epochs ({self.epochs}), got {self.value_epochs}")
 
 
 @dataclass
@@ -38,6 +46,14 @@ class DiscriminatorConfig:
     lr: float = 1e-4  # Adam step
     w_d: float = 0.5  # weight of the policy's transitions among the negatives (1 - w_d: other clips')
     w_gp: float = 5.0  # gradient-penalty weight at the real transitions
+    epochs: int = 0  # passes of the discriminator over each rollout, the first ones (0: ppo.epochs)
+    gp_fraction: float = 1.0  # share of each minibatch's real transitions the gradient penalty is taken on
+
+    def __post_init__(self):
+        if self.epochs < 0:
+            raise PadlError(f"discriminator.epochs must be >= 0 (0: ppo.epochs), got {self.epochs}")
+        if not 0 < self.gp_fraction <= 1:
+            raise PadlError(f"discriminator.gp_fraction must be in (0, 1], got {self.gp_fraction}")
 
 
 @dataclass
@@ -86,6 +102,8 @@ class TrainConfig:
     def __post_init__(self):
         if self.snapshot_samples < 0:
             raise PadlError("snapshot_samples must be >= 0 (0: no snapshots)")
+        if self.discriminator.epochs > self.ppo.epochs:
+            raise PadlError(f"discriminator.epochs ({self.discriminator.epochs}) cannot exceed ppo.epochs ({self.ppo.epochs})")
 
 
 def train_config_from_saved(saved: dict, where: str = "config.yaml") -> TrainConfig:

@@ -49,14 +49,15 @@ class JointDiscriminator(nn.Module):
 
 def discriminator_loss(
     logits_real: Tensor, logits_policy: Tensor, logits_other: Tensor, real_inputs: tuple[Tensor, ...],
-    w_d: float, w_gp: float,
+    w_d: float, w_gp: float, penalised: int | None = None,
 ) -> DiscriminatorLoss:
-    """The loss above from the three groups' logits; `real_inputs` are the tensors
-    (requiring grad) that `logits_real` was computed from, for the gradient penalty."""
+    """The loss above from the three groups' logits; `real_inputs` are the tensors (requiring
+    grad) that the first `penalised` (default: all) of `logits_real` were computed from, for the
+    gradient penalty, which is averaged over those rows."""
     real = F.softplus(-logits_real).mean()  # -log sigmoid(l)
     policy = F.softplus(logits_policy).mean()  # -log(1 - sigmoid(l))
     other = F.softplus(logits_other).mean() if logits_other.numel() else logits_real.new_zeros(())
-    grads = torch.autograd.grad(logits_real.sum(), real_inputs, create_graph=True)
+    grads = torch.autograd.grad(logits_real[:penalised].sum(), real_inputs, create_graph=True)
     penalty = sum((g**2).sum(-1) for g in grads).mean()
     total = real + w_d * policy + (1.0 - w_d) * other + w_gp * penalty
     return DiscriminatorLoss(total, real, policy, other, penalty)

@@ -20,6 +20,22 @@ from padl.rl.config import TrainConfig
 
 PRESETS = ("cpu", "paper")
 
+# the shipped policy (padl/data/checkpoints/policies/NAME) that stands in for each shipped
+# recipe's documented start (its `Init:` line: a stage of scripts/train_shipped.sh), for measuring
+# a recipe without its stage chain (`padl bench train --recipe`, benchmarks/learning_per_sample.py)
+RECIPE_STARTS: dict[str, str | None] = {"skill": "skill", "location": "skill", "strike": "location",
+                                        "facing": "location", "paper": None}
+
+
+def recipe_start(name: str) -> Path | None:
+    """The shipped export a recipe starts from (RECIPE_STARTS), or None: from scratch (a recipe
+    file, or a shipped policy that is missing)."""
+    shipped = RECIPE_STARTS.get(name)
+    if shipped is None:
+        return None
+    path = Path(str(resources.files("padl") / "data" / "checkpoints" / "policies" / shipped))
+    return path if (path / "model.pt").is_file() else None
+
 
 def recipes_dir() -> Path:
     return Path(str(resources.files("padl") / "recipes"))

@@ -3,6 +3,7 @@ rewards, step rewards and GAE over it."""
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING
 
 import torch
@@ -27,6 +28,7 @@ def collect_rollout(t: Trainer) -> dict[str, Tensor]:
     the rollouts before this one, as rl_games/ASE, whose normaliser moves only while training)
     and takes in this rollout's observations at its end."""
     env = t.env
+    t0, physics0 = time.perf_counter(), env.physics_s
     env_device = env.obs_device
     env.task.training_samples = t.samples  # the task's curriculum, if any
     buf: dict[str, list[Tensor]] = {k: [] for k in STEP_KEYS}
@@ -54,7 +56,10 @@ def collect_rollout(t: Trainer) -> dict[str, Tensor]:
             t.episode_len[ended] = 0
             t.obs = step.obs.to(t.device)
     with torch_threads(t.update_threads):
-        return finish_rollout(t, {k: torch.stack(v).to(t.device) for k, v in buf.items()}, restarts, seeded)
+        batch = finish_rollout(t, {k: torch.stack(v).to(t.device) for k, v in buf.items()}, restarts, seeded)
+    t.times.physics += env.physics_s - physics0
+    t.times.rollout += time.perf_counter() - t0
+    return batch
 
 
 def finish_rollout(t: Trainer, out: dict[str, Tensor], restarts: int, seeded: bool = False) -> dict[str, Tensor]:

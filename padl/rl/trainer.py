@@ -22,6 +22,7 @@ from padl.rl.discriminator import JointDiscriminator
 from padl.rl.distributed import Ranks, broadcast_modules, check_in_sync, gather_stats, gather_to_rank0, rank0_decides
 from padl.rl.networks import GaussianPolicy, ValueNet
 from padl.rl.normalizer import RunningNormalizer
+from padl.rl.phases import PhaseTimes, per_sample_us
 from padl.rl.precision import resolve_bf16
 from padl.rl.rollout import collect_rollout
 from padl.rl.run_checkpoint import rank_state, read_history, restore_trainer, save_run, trainer_state
@@ -49,8 +50,10 @@ class Trainer:
         if ranks.active:  # every rank starts from rank 0's networks
             broadcast_modules([self.policy, self.value, self.disc])
         params = [p for p in list(self.policy.parameters()) + list(self.value.parameters()) if p.requires_grad]
-        self.optimizer = torch.optim.Adam(params, lr=cfg.ppo.lr)
-        self.disc_optimizer = torch.optim.Adam(self.disc.parameters(), lr=cfg.discriminator.lr)
+        fused = {"fused": True} if cfg.ppo.fused_adam else {}
+        self.optimizer = torch.optim.Adam(params, lr=cfg.ppo.lr, **fused)
+        self.disc_optimizer = torch.optim.Adam(self.disc.parameters(), lr=cfg.discriminator.lr, **fused)
+        self.times = PhaseTimes()  # wall seconds per phase of this process's iterations (padl.rl.phases)
         self.samples = 0
         self.iteration = 0
         # facing uses a constant 1; location and strike adapt lambda towards their reward target
@@ -142,7 +145,8 @@ def train(env: TaskEnv, cfg: TrainConfig, out: Path, progress: bool = True, resu
     def summary() -> dict:
         wall = time.perf_counter() - start
         return {"samples": trainer.samples, "wall_s": round(earlier_wall + wall, 1),
-                "samples_per_s": round((trainer.samples - first) / max(wall, 1e-9), 1)}
+                "samples_per_s": round((trainer.samples - first) / max(wall, 1e-9), 1),
+                "phases": per_sample_us(trainer.times, trainer.samples - first)}
 
     main = ranks.main  # rank 0 alone logs and writes
 

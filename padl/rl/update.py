@@ -1,5 +1,6 @@
-"""One update on a collected batch: `epochs` passes of PPO over shuffled minibatches, the joint
-discriminator trained on the same schedule, then the adaptive task weight."""
+"""One update on a collected batch: `epochs` passes of PPO over shuffled minibatches (the value
+network in the first `value_epochs` of them), the joint discriminator on the same minibatches in
+the first `discriminator.epochs`, then the adaptive task weight."""
 
 from __future__ import annotations
 
@@ -22,31 +23,42 @@ def update(t: Trainer, batch: dict[str, Tensor]) -> dict[str, float]:
     p = t.cfg.ppo
     n = batch["obs"].shape[0]
     adv = (batch["adv"] - batch["adv"].mean()) / (batch["adv"].std() + 1e-8)
-    stats = {"policy_loss": 0.0, "value_loss": 0.0, "disc_loss": 0.0}
-    count = 0
-    for _ in range(p.epochs):
+    value_epochs, disc_epochs = p.value_epochs or p.epochs, t.cfg.discriminator.epochs or p.epochs
+    sums = {"policy_loss": 0.0, "value_loss": 0.0, "disc_loss": 0.0}
+    counts = dict.fromkeys(sums, 0)
+    for epoch in range(p.epochs):
         for idx in torch.randperm(n).chunk(p.minibatches):
-            pl, vl = policy_value_step(t, batch, idx, adv)
-            loss = discriminator_step(t, batch, idx)
-            stats["policy_loss"] += pl.item()
-            stats["value_loss"] += vl.item()
-            stats["disc_loss"] += loss.total.item()
-            count += 1
+            with t.times.timing("update_ppo"):
+                pl, vl = policy_value_step(t, batch, idx, adv, with_value=epoch < value_epochs)
+            sums["policy_loss"] += pl.item()
+            counts["policy_loss"] += 1
+            if vl is not None:
+                sums["value_loss"] += vl.item()
+                counts["value_loss"] += 1
+            if epoch < disc_epochs:
+                with t.times.timing("update_disc"):
+                    loss = discriminator_step(t, batch, idx)
+                sums["disc_loss"] += loss.total.item()
+                counts["disc_loss"] += 1
     t.iteration += 1
     adapt_task_weight(t, batch)
-    return {k: v / count for k, v in stats.items()}
+    return {k: v / max(counts[k], 1) for k, v in sums.items()}
 
 
-def policy_value_step(t: Trainer, batch: dict[str, Tensor], idx: Tensor, adv: Tensor) -> tuple[Tensor, Tensor]:
-    """One Adam step of the policy and value networks on minibatch `idx`: clipped surrogate +
-    value_coef x value loss, gradients clipped to grad_clip. -> (policy loss, value loss)."""
+def policy_value_step(t: Trainer, batch: dict[str, Tensor], idx: Tensor, adv: Tensor,
+                      with_value: bool = True) -> tuple[Tensor, Tensor | None]:
+    """One Adam step of the policy and (`with_value`) value networks on minibatch `idx`: clipped
+    surrogate + value_coef x value loss, gradients clipped to grad_clip. Without the value, its
+    parameters get no gradient and Adam leaves them (and their moments) as they are.
+    -> (policy loss, value loss or None)."""
     p = t.cfg.ppo
-    logp = t.policy.log_prob(batch["obs"][idx], batch["actions"][idx])
+    obs = batch["obs"][idx]
+    logp = t.policy.log_prob(obs, batch["actions"][idx])
     pl = ppo_policy_loss(logp, batch["logp"][idx], adv[idx], p.clip)
-    vl = value_loss(t.value(batch["obs"][idx]), batch["ret"][idx])
+    vl = value_loss(t.value(obs), batch["ret"][idx]) if with_value else None
     t.optimizer.zero_grad(set_to_none=True)
-    (pl + p.value_coef * vl).backward()
-    params = list(t.policy.parameters()) + list(t.value.parameters())
+    (pl if vl is None else pl + p.value_coef * vl).backward()
+    params = list(t.policy.parameters()) + (list(t.value.parameters()) if with_value else [])
     if t.ranks.active:
         average_gradients(params, t.ranks.world_size)
     torch.nn.utils.clip_grad_norm_(params, p.grad_clip)
@@ -57,20 +69,25 @@ def policy_value_step(t: Trainer, batch: dict[str, Tensor], idx: Tensor, adv: Te
 def discriminator_step(t: Trainer, batch: dict[str, Tensor], idx: Tensor) -> DiscriminatorLoss:
     """One Adam step of the joint discriminator on minibatch `idx`: real = transitions of each
     sample's own clip, policy = the sample's transitions, other = transitions of a different
-    clip paired with the sample's z (none in a one-clip dataset)."""
+    clip paired with the sample's z (none in a one-clip dataset). The gradient penalty is taken on
+    the first `gp_fraction` of the real transitions (a random subset: the minibatch is shuffled);
+    every other group goes through the network in one stacked pass."""
     d, lib, dt = t.cfg.discriminator, t.env.library, t.env.sim.control_dt
     clips, z = batch["clips"][idx].cpu(), batch["z"][idx]  # the motion library lives on the CPU
     real_s, real_s2 = (x.to(t.device) for x in lib.sample_demo_transitions(clips, dt, t.env.generator))
+    s, s2, zs = [real_s], [real_s2], [z]
+    m = len(idx)
     if lib.num_clips > 1:
         others = lib.other_clips(clips, t.env.generator)
         oth_s, oth_s2 = (x.to(t.device) for x in lib.sample_demo_transitions(others, dt, t.env.generator))
-        other_logits = t.disc(t.disc_norm(oth_s), t.disc_norm(oth_s2), z)
-    else:
-        other_logits = z.new_zeros(0)
-    rs = t.disc_norm(real_s).requires_grad_(True)
-    rs2 = t.disc_norm(real_s2).requires_grad_(True)
-    loss = discriminator_loss(t.disc(rs, rs2, z), t.disc(t.disc_norm(batch["s"][idx]), t.disc_norm(batch["s2"][idx]), z),
-                              other_logits, (rs, rs2), d.w_d, d.w_gp)
+        s, s2, zs = s + [oth_s], s2 + [oth_s2], zs + [z]
+    s, s2, zs = s + [batch["s"][idx]], s2 + [batch["s2"][idx]], zs + [z]
+    s, s2, zs = t.disc_norm(torch.cat(s)), t.disc_norm(torch.cat(s2)), torch.cat(zs)
+    k = max(1, round(d.gp_fraction * m))  # real rows under the penalty: their pass keeps its graph for it
+    rs, rs2 = s[:k].requires_grad_(True), s2[:k].requires_grad_(True)
+    logits = torch.cat((t.disc(rs, rs2, zs[:k]), t.disc(s[k:], s2[k:], zs[k:])))
+    other_logits = logits[m:2 * m] if lib.num_clips > 1 else z.new_zeros(0)
+    loss = discriminator_loss(logits[:m], logits[-m:], other_logits, (rs, rs2), d.w_d, d.w_gp, penalised=k)
     t.disc_optimizer.zero_grad(set_to_none=True)
     loss.total.backward()
     if t.ranks.active:
