@@ -87,6 +87,10 @@ def open_env(loaded: LoadedPolicy, conditions: EvalConditions, num_envs: int, se
     return sim, env
 
 
+def _rate(outcomes: list[bool]) -> float | None:
+    return round(sum(outcomes) / len(outcomes), 4) if outcomes else None
+
+
 @torch.no_grad()
 def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, conditions: EvalConditions | None = None,
                   embedding: Path | None = None, dataset: Path | None = None, threads: int = 0,
@@ -99,8 +103,11 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, condition
     else r_task alone (`"returns": "task"`, a slim export). Block tasks add the mean distance to
     the block at the start and the mean closest distance reached (m), and the mean approach
     speed: the pelvis's ground velocity toward the block, per episode then over episodes (a
-    character walking in circles moves at its speed but approaches at ~0)."""
+    character walking in circles moves at its speed but approaches at ~0). Tasks with a target
+    (facing, location, strike) add `by_side`: episodes and success rate by the target's bearing
+    at the episode's start (`padl.env.tasks.tasks.bearing_side`: ahead, left, right, behind)."""
     from padl.env.tasks.rewards import compute_heading_velocity_terms
+    from padl.env.tasks.tasks import SIDES, bearing_side
 
     conditions = conditions or EvalConditions()
     loaded = load_policy(checkpoint, device)
@@ -114,7 +121,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, condition
                         f"task with this embedding gives {env.obs_size}")
     with sim:
         done_returns, done_lengths, falls, successes = [], [], [], []
-        start_dist, closest_dist, approach_speed = [], [], []
+        start_dist, closest_dist, approach_speed, sides = [], [], [], []
         obs = env.reset()
         while len(done_returns) < episodes:
             # one round: every environment's next episode counts once, however long it runs
@@ -127,6 +134,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, condition
             approach = torch.zeros(n)
             open_ = torch.arange(n) < want  # episodes of this round still running
             first = closest = env.task.distance(sim.get_state()) if block_task else None
+            bearing = env.task.target_bearing_deg(sim.get_state())
             while open_.any():
                 step = env.step(loaded.act(obs))
                 r = loaded.task_weight * step.task_reward if with_skill else step.task_reward
@@ -152,6 +160,8 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, condition
                     else:
                         successes.append(bool(reached[i]))
                     open_[i] = False
+                    if bearing is not None:
+                        sides.append((bearing_side(float(bearing[i])), successes[-1]))
                     if block_task:
                         start_dist.append(float(first[i]))
                         closest_dist.append(float(closest[i]))
@@ -168,6 +178,9 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, condition
         "seed": seed,
         "conditions": conditions.to_json(),
     }
+    if sides:  # by the target's bearing at the episode's start
+        out["by_side"] = {side: {"episodes": sum(1 for s, _ in sides if s == side),
+                                 "success_rate": _rate([ok for s, ok in sides if s == side])} for side in SIDES}
     if block_task:
         out["mean_start_distance_m"] = round(sum(start_dist) / episodes, 3)
         out["mean_closest_distance_m"] = round(sum(closest_dist) / episodes, 3)

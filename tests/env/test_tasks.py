@@ -231,3 +231,16 @@ def test_a_steps_task_reward_is_the_reward_function_of_the_state_it_reached(task
             assert torch.allclose(step.task_reward, expected.to(step.task_reward.dtype), atol=1e-5)
             checked += 6
     assert checked == 72
+
+
+def test_the_targets_bearing_is_signed_to_the_left_and_sorted_into_sides():
+    from padl.env.tasks.tasks import bearing_side, signed_bearing_deg
+
+    facing = torch.tensor([[1.0, 0.0]] * 5 + [[0.0, 1.0]])
+    targets = torch.tensor([[1.0, 0.1], [0.0, 2.0], [0.0, -1.0], [-1.0, 0.01], [-1.0, -0.01], [1.0, 0.0]])
+    bearings = signed_bearing_deg(facing, targets)
+    expected = [math.degrees(math.atan2(0.1, 1.0)), 90.0, -90.0, 179.43, -179.43, -90.0]
+    assert bearings.tolist() == pytest.approx(expected, abs=0.01)
+    assert [bearing_side(b) for b in bearings.tolist()] == ["ahead", "left", "right", "behind", "behind", "right"]
+    assert [bearing_side(b) for b in (29.9, 30.0, 150.0, 150.1, -30.0, -150.0)] == [
+        "ahead", "left", "left", "behind", "right", "right"]

@@ -1,6 +1,9 @@
+import math
+
 import pytest
 import torch
 
+from padl.character.rotations import heading_angle
 from padl.checkpoint import read_checkpoint
 from padl.embedding.space import default_checkpoint_dir
 from padl.env.task_env import EnvConfig, TaskEnv, TrackingConfig
@@ -631,3 +634,29 @@ def test_a_fresh_runs_first_rollout_is_normalised_with_its_first_observations():
     all_var, all_mean = torch.var_mean(batch["raw_obs"].double(), dim=0, unbiased=False)
     torch.testing.assert_close(trainer.obs_norm.mean.double(), all_mean)
     torch.testing.assert_close(trainer.obs_norm.var.double(), all_var)
+
+
+def test_eval_splits_success_by_the_targets_side_at_the_start(tmp_path, monkeypatch):
+    """Each episode lands in the side of its block's bearing when it starts, computed by hand."""
+    from padl.env.tasks.tasks import bearing_side
+    from padl.rl.evaluate import evaluate_task
+
+    _tiny_task_run(tmp_path / "loc", "location", num_envs=4, samples=32)
+    real_reset, starts = TaskEnv.reset, []
+
+    def reset(self):
+        obs = real_reset(self)
+        st = self.sim.get_state()
+        to_block = st.object_pos[:, 0, :2] - st.root_pos[:, :2]
+        heading = torch.atan2(to_block[:, 1], to_block[:, 0]) - heading_angle(st.root_quat)
+        starts.append([bearing_side(math.degrees(math.remainder(float(h), 2 * math.pi))) for h in heading])
+        return obs
+
+    monkeypatch.setattr(TaskEnv, "reset", reset)
+    out = evaluate_task(tmp_path / "loc", episodes=6, conditions=None)
+    assert set(out["by_side"]) == {"ahead", "left", "right", "behind"}
+    assert sum(v["episodes"] for v in out["by_side"].values()) == 6
+    counted = [side for round_ in starts for side in round_][:6]  # 6 envs of one round: each once
+    assert {side: counted.count(side) for side in out["by_side"]} == {k: v["episodes"] for k, v in out["by_side"].items()}
+    for v in out["by_side"].values():
+        assert v["success_rate"] is None if v["episodes"] == 0 else 0.0 <= v["success_rate"] <= 1.0

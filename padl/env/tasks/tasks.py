@@ -74,6 +74,26 @@ def _to_heading(v: Tensor, cos: Tensor, sin: Tensor) -> Tensor:
     return rotate_about_z(v, cos, -sin)
 
 
+def signed_bearing_deg(facing: Tensor, direction: Tensor) -> Tensor:
+    """(N, 2) facing and (N, 2) target directions on the floor -> (N,) the target's bearing in
+    degrees in (-180, 180]: 0 straight ahead, positive to the character's left (about +z)."""
+    cross = facing[:, 0] * direction[:, 1] - facing[:, 1] * direction[:, 0]
+    dot = (facing * direction).sum(dim=-1)
+    return torch.rad2deg(torch.atan2(cross, dot))
+
+
+SIDES = ("ahead", "left", "right", "behind")
+
+
+def bearing_side(bearing_deg: float) -> str:
+    """ahead |b| < 30, left 30 to 150, right -150 to -30, behind beyond 150 (degrees)."""
+    if abs(bearing_deg) < 30:
+        return "ahead"
+    if abs(bearing_deg) > 150:
+        return "behind"
+    return "left" if bearing_deg > 0 else "right"
+
+
 class Task:
     """The interface every task implements; by itself it asks for nothing (no goal, r_task = 0)."""
 
@@ -120,6 +140,11 @@ class Task:
     def success(self, state: SimState) -> Tensor:
         """Whether the task counts as done in this state (evaluation)."""
         return torch.zeros(self.num_envs, dtype=torch.bool)
+
+    def target_bearing_deg(self, state: SimState) -> Tensor | None:
+        """(N,) the target's bearing from the character's facing (`signed_bearing_deg`), None
+        for a task without a target."""
+        return None
 
 
 class SkillTask(Task):
@@ -178,6 +203,9 @@ class FacingTask(Task):
         """(N,) angle in degrees between the character's facing and the target direction."""
         return compute_facing_error_deg(_facing(state), self._aim(state))
 
+    def target_bearing_deg(self, state):
+        return signed_bearing_deg(_facing(state), self._aim(state))
+
 
 class _BlockTask(Task):
     """Tasks with one target block, placed at a random distance and direction each episode."""
@@ -218,6 +246,9 @@ class _BlockTask(Task):
     def distance(self, state):
         """(N,) horizontal distance from the pelvis to the block (m)."""
         return (state.object_pos[:, 0, :2] - state.root_pos[:, :2]).norm(dim=-1)
+
+    def target_bearing_deg(self, state):
+        return signed_bearing_deg(_facing(state), state.object_pos[:, 0, :2] - state.root_pos[:, :2])
 
     def bearing_deg(self, state) -> Tensor:
         """(N,) angle in degrees (0-180) between the character's facing and the direction to the block."""
