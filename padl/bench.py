@@ -147,7 +147,7 @@ def bench_train(num_envs: int | None, samples: int, device: str = "cpu", preset:
     import tempfile
     from pathlib import Path
 
-    from padl.embedding.space import load_clip_latents
+    from padl.embedding.space import library_latents
     from padl.motion.dataset import load_dataset
     from padl.motion.library import MotionLibrary
     from padl.rl.config import make_run_env
@@ -165,8 +165,8 @@ def bench_train(num_envs: int | None, samples: int, device: str = "cpu", preset:
     if sim_seconds > 0:
         torch.set_num_threads(1)  # as `padl bench sim`: the simulator's threads own the cores
         env_rate = bench_sim(cfg.num_envs, sim_seconds, threads=threads, seed=seed, backend=backend)["env_samples_per_s"]
-    library = MotionLibrary(load_dataset())
-    sim, env = make_run_env(cfg, library, load_clip_latents(None, library.clip_ids), threads=threads, backend=backend)
+    library = MotionLibrary(load_dataset(), cfg.variants)
+    sim, env = make_run_env(cfg, library, library_latents(None, library), threads=threads, backend=backend)
     with tempfile.TemporaryDirectory() as tmp, sim:
         warm_up_step(sim)  # the first step's compilation is not training throughput
         metrics = train(env, cfg, Path(tmp) / "run", progress=False, device=dev, init=init, init_task=init_task)

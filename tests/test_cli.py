@@ -110,10 +110,13 @@ def test_render_writes_a_video(tmp_path, name, capsys):
 def test_data_info_builtin(capsys):
     assert main(["data", "info", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"path", "clips", "total_duration_s"}
+    assert set(out) == {"path", "clips", "total_duration_s", "variant_count"}
     assert len(out["clips"]) >= 20
     walk = next(c for c in out["clips"] if c["id"] == "walk")
-    assert set(walk) == {"id", "frames", "fps", "duration_s", "captions"}
+    assert set(walk) == {"id", "frames", "fps", "duration_s", "captions", "variants"}
+    assert walk["variants"][0] == "mirror" and "turn:+15" in walk["variants"] and "turn:-15" in walk["variants"]
+    assert next(c for c in out["clips"] if c["id"] == "backflip")["variants"] == ["mirror"]
+    assert out["variant_count"] == sum(len(c["variants"]) for c in out["clips"])
     assert walk["duration_s"] == pytest.approx((walk["frames"] - 1) / walk["fps"], abs=1e-3)
     assert out["total_duration_s"] == pytest.approx(sum(c["duration_s"] for c in out["clips"]), abs=1e-2)
 
@@ -155,6 +158,16 @@ def test_render_motion_video_and_filmstrip(tmp_path, capsys):
     assert picture.shape[:2] == (64, 6 * 48) and picture.std() > 5
     assert main(["render-motion", "no_such_clip", "--out", str(tmp_path / "x.mp4")]) == 2
     assert "no clip 'no_such_clip'" in capsys.readouterr().err
+
+
+def test_render_motion_shows_a_variant_the_clip_declares(tmp_path, capsys):
+    strip = tmp_path / "m.png"
+    args = ["render-motion", "walk", "--filmstrip", str(strip), "--width", "96", "--height", "64", "--json"]
+    assert main(args + ["--variant", "turn:+15"]) == 0
+    assert json.loads(capsys.readouterr().out)["variant"] == "turn:+15" and strip.stat().st_size > 500
+    assert main(["render-motion", "walk", "--filmstrip", str(tmp_path / "x.png"), "--variant", "turn:+16"]) == 2
+    err = capsys.readouterr().err
+    assert "declares no variant 'turn:+16'" in err and err.count("\n") == 1 and not (tmp_path / "x.png").exists()
 
 
 def test_train_refuses_bad_runs(tmp_path):

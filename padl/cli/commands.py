@@ -92,15 +92,18 @@ def _cmd_data_info(args: argparse.Namespace) -> None:
     for entry in dataset.clips:
         clip = dataset.load_clip(entry.id)
         clips.append({"id": entry.id, "frames": clip.num_frames, "fps": clip.fps,
-                      "duration_s": round(clip.duration, 4), "captions": entry.captions})
+                      "duration_s": round(clip.duration, 4), "captions": entry.captions, "variants": entry.variants})
     result = {"path": str(dataset.root.resolve()), "clips": clips,
-              "total_duration_s": round(sum(c["duration_s"] for c in clips), 4)}
+              "total_duration_s": round(sum(c["duration_s"] for c in clips), 4),
+              "variant_count": sum(len(c["variants"]) for c in clips)}
     if args.json:
         print(json.dumps(result))
     else:
         for c in clips:
-            print(f"{c['id']:>18}  {c['frames']:4d} frames @ {c['fps']:g} fps  {c['duration_s']:6.2f} s  {c['captions'][0]}")
-        print(f"{len(clips)} clips, {result['total_duration_s']:.1f} s in {result['path']}")
+            print(f"{c['id']:>18}  {c['frames']:4d} frames @ {c['fps']:g} fps  {c['duration_s']:6.2f} s  {c['captions'][0]}"
+                  + (f"  (variants: {', '.join(c['variants'])})" if c["variants"] else ""))
+        print(f"{len(clips)} clips and {result['variant_count']} variants, {result['total_duration_s']:.1f} s "
+              f"in {result['path']}")
 
 
 def _cmd_render_motion(args: argparse.Namespace) -> None:
@@ -120,9 +123,18 @@ def _cmd_render_motion(args: argparse.Namespace) -> None:
         raise PadlError(f"--filmstrip must end in .png, got {Path(args.filmstrip).name!r}")
     dataset = load_dataset(Path(args.dataset) if args.dataset else None)
     clip = dataset.load_clip(args.clip)
+    result: dict = {"clip": args.clip}
+    if args.variant is not None:
+        from padl.motion.variants import make_variant
+
+        declared = dataset.entry(args.clip).variants
+        if args.variant not in declared:
+            raise PadlError(f"clip {args.clip!r} declares no variant {args.variant!r} "
+                            f"(its variants: {', '.join(declared) or 'none'})")
+        clip = make_variant(clip, args.variant)
+        result["variant"] = args.variant
     model = load_character_model()
     config = RenderConfig(width=args.width, height=args.height)
-    result: dict = {"clip": args.clip}
     if args.out:
         result["frames"] = render_clip_video(clip, model, Path(args.out), config)
         result["out"] = str(Path(args.out).resolve())

@@ -154,6 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
     rm.add_argument("--out", help="output video (.mp4 or .gif)")
     rm.add_argument("--filmstrip", help="also write 6 evenly spaced frames side by side (.png)")
     rm.add_argument("--dataset", help="dataset folder (default: the built-in dataset)")
+    rm.add_argument("--variant", help="show one of the clip's variants instead: mirror or turn:RATE (e.g. turn:+15)")
     rm.set_defaults(func=c._cmd_render_motion)
 
     embed = sub.add_parser("embed", help="skill embedding: motions and language in one space")

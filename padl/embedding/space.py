@@ -106,6 +106,12 @@ def load_clip_latents(checkpoint: Path | None, clip_ids: list[str]) -> Tensor:
     return tensors["clip_latents"]
 
 
+def library_latents(checkpoint: Path | None, library) -> Tensor:
+    """(C, D) one motion latent per clip of a `MotionLibrary`: its dataset clips' latents
+    (`load_clip_latents`), each variant sharing its clip's."""
+    return load_clip_latents(checkpoint, library.base_ids)[library.base_of]
+
+
 def evaluate(space: SkillSpace, captions: dict[str, list[str]], features: dict[str, Tensor] | None = None) -> dict:
     """Caption retrieval (each caption should rank its own clip first) and reconstruction."""
     texts, truth = [], []

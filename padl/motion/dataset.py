@@ -1,4 +1,6 @@
-"""Captioned datasets: `dataset.yaml` with `clips: [{id, file, captions, weight, loop}]`.
+"""Captioned datasets: `dataset.yaml` with `clips: [{id, file, captions, weight, loop, mirror,
+turn_rates_deg_s}]` (the last two optional: the clip variants a motion library may derive,
+`padl.motion.variants`).
 
 Paths are relative to the yaml and must stay inside its folder.
 """
@@ -16,6 +18,7 @@ import yaml
 from padl.config import read_yaml
 from padl.errors import PadlError
 from padl.motion.clip import Clip, load_clip
+from padl.motion.variants import entry_variants, parse_variant, turn_name
 
 MANIFEST = "dataset.yaml"
 MAX_CAPTIONS = 4
@@ -29,6 +32,13 @@ class ClipEntry:
     captions: list[str]
     weight: float = 1.0
     loop: bool = False
+    mirror: bool = False  # the library may add the clip's mirror image (padl.motion.variants)
+    turn_rates_deg_s: list[float] = field(default_factory=list)  # ... and the clip turned at these rates
+
+    @property
+    def variants(self) -> list[str]:
+        """The variant names this entry declares (mirror, turn:+20, ...)."""
+        return entry_variants(self.mirror, self.turn_rates_deg_s)
 
 
 @dataclass
@@ -80,7 +90,7 @@ def _entry(raw: object, root: Path, k: int) -> ClipEntry:
     where = f"{root / MANIFEST}: clips[{k}]"
     if not isinstance(raw, dict):
         raise PadlError(f"{where}: must be a mapping")
-    unknown = set(raw) - {"id", "file", "captions", "weight", "loop"}
+    unknown = set(raw) - {"id", "file", "captions", "weight", "loop", "mirror", "turn_rates_deg_s"}
     if unknown:
         raise PadlError(f"{where}: unknown key(s) {', '.join(sorted(map(str, unknown)))}")
     for key in ("id", "file", "captions"):
@@ -99,7 +109,20 @@ def _entry(raw: object, root: Path, k: int) -> ClipEntry:
     loop = raw.get("loop", False)
     if not isinstance(loop, bool):
         raise PadlError(f"{where}: loop must be true or false, got {loop!r}")
-    return ClipEntry(clip_id, file, check_captions(raw["captions"], where), float(weight), loop)
+    mirror = raw.get("mirror", False)
+    if not isinstance(mirror, bool):
+        raise PadlError(f"{where}: mirror must be true or false, got {mirror!r}")
+    rates = raw.get("turn_rates_deg_s", [])
+    if not isinstance(rates, list):
+        raise PadlError(f"{where}: turn_rates_deg_s must be a list of rates (deg/s)")
+    for rate in rates:
+        if isinstance(rate, bool) or not isinstance(rate, (int, float)):
+            raise PadlError(f"{where}: turn rate {rate!r} is not a number")
+        parse_variant(turn_name(float(rate)))  # nonzero, finite, within the limit
+    if len(set(rates)) != len(rates):
+        raise PadlError(f"{where}: turn_rates_deg_s repeats a rate")
+    return ClipEntry(clip_id, file, check_captions(raw["captions"], where), float(weight), loop, mirror,
+                     [float(r) for r in rates])
 
 
 def load_dataset(path: str | Path | None = None, check_clips: bool = False) -> Dataset:
@@ -127,10 +150,14 @@ def load_dataset(path: str | Path | None = None, check_clips: bool = False) -> D
 
 
 def dataset_to_yaml(dataset: Dataset) -> str:
-    clips = [
-        {"id": c.id, "file": c.file, "captions": list(c.captions), "weight": c.weight, "loop": c.loop}
-        for c in dataset.clips
-    ]
+    clips = []
+    for c in dataset.clips:
+        row = {"id": c.id, "file": c.file, "captions": list(c.captions), "weight": c.weight, "loop": c.loop}
+        if c.mirror:
+            row["mirror"] = True
+        if c.turn_rates_deg_s:
+            row["turn_rates_deg_s"] = list(c.turn_rates_deg_s)
+        clips.append(row)
     return yaml.safe_dump({"clips": clips}, sort_keys=False, allow_unicode=True, width=100)
 
 

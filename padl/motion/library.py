@@ -29,6 +29,7 @@ from padl.character.rotations import (
 from padl.errors import PadlError
 from padl.motion.contact import lowest_body_points
 from padl.motion.dataset import Dataset
+from padl.motion.variants import SEPARATOR, VariantConfig, make_variant, parse_variant
 
 
 @dataclass
@@ -62,17 +63,35 @@ MAX_HINGE_RATE = 25.0  # rad/s: a cap on reference hinge rates (see `_frame_velo
 
 
 class MotionLibrary:
-    def __init__(self, dataset: Dataset):
+    """The dataset's clips and, with `variants`, the variants its entries declare whose kind has a
+    weight there (`padl.motion.variants`): after the dataset's clips, in dataset order, with
+    library ids `<clip>@<variant>`. `base_of` (C,) gives each library clip's dataset clip (its
+    captions and skill latent); a variant's weight is its clip's times its kind's weight."""
+
+    def __init__(self, dataset: Dataset, variants: VariantConfig | None = None):
         if not dataset.clips:
             raise PadlError(f"{dataset.root}: the dataset has no clips")
-        self.clip_ids = [e.id for e in dataset.clips]
+        self.base_ids = [e.id for e in dataset.clips]
         clips = [dataset.load_clip(e.id) for e in dataset.clips]
+        self.clip_ids = list(self.base_ids)
+        base_of, factor = list(range(len(clips))), [1.0] * len(clips)
+        for b, entry in enumerate(dataset.clips if variants is not None else ()):
+            for name in entry.variants:
+                weight = variants.weight(parse_variant(name)[0])
+                if weight > 0:
+                    self.clip_ids.append(f"{entry.id}{SEPARATOR}{name}")
+                    clips.append(make_variant(clips[b], name))
+                    base_of.append(b)
+                    factor.append(weight)
+        self.base_of = torch.tensor(base_of)
+        self.variant_factor = torch.tensor(factor, dtype=torch.float64)
+        self.base_weights = torch.tensor([e.weight for e in dataset.clips], dtype=torch.float64)
         self.fps = torch.tensor([c.fps for c in clips], dtype=torch.float64)
         self.num_frames = torch.tensor([c.num_frames for c in clips])
         self.duration = (self.num_frames - 1).double() / self.fps
         self.start = torch.cumsum(torch.cat((torch.zeros(1, dtype=torch.long), self.num_frames[:-1])), 0)
-        self.weights = torch.tensor([e.weight for e in dataset.clips], dtype=torch.float64)
-        self.loop = torch.tensor([e.loop for e in dataset.clips])
+        self.weights = self.base_weights[self.base_of] * self.variant_factor
+        self.loop = torch.tensor([e.loop for e in dataset.clips])[self.base_of]
         self.qpos = torch.cat([torch.as_tensor(c.qpos, dtype=torch.float64) for c in clips])
         self._frame_velocities()
         model = load_character_model()
@@ -91,6 +110,10 @@ class MotionLibrary:
     def num_clips(self) -> int:
         return len(self.clip_ids)
 
+    @property
+    def num_base_clips(self) -> int:
+        return len(self.base_ids)
+
     def index(self, clip_id: str) -> int:
         try:
             return self.clip_ids.index(clip_id)
@@ -108,22 +131,23 @@ class MotionLibrary:
 
     def reweight(self, weights: dict[str, float]) -> None:
         """Replace the dataset's clip weights: clip id -> weight, "*" for every clip not named
-        (clips neither named nor covered by "*" keep theirs)."""
-        unknown = sorted(set(weights) - set(self.clip_ids) - {"*"})
+        (clips neither named nor covered by "*" keep theirs); variants follow their clips."""
+        unknown = sorted(set(weights) - set(self.base_ids) - {"*"})
         if unknown:
             raise PadlError(f"clip_weights names clips the dataset does not have: {', '.join(unknown)}")
         bad = {k: v for k, v in weights.items() if not (isinstance(v, (int, float)) and 0 <= v < float("inf"))}
         if bad:
             raise PadlError(f"clip_weights must be finite numbers >= 0, got {bad}")
-        new = self.weights.clone()
+        new = self.base_weights.clone()
         if "*" in weights:
             new[:] = float(weights["*"])
         for clip_id, w in weights.items():
             if clip_id != "*":
-                new[self.index(clip_id)] = float(w)
+                new[self.base_ids.index(clip_id)] = float(w)
         if not new.sum() > 0:
             raise PadlError("clip_weights leave every clip at weight 0")
-        self.weights = new
+        self.base_weights = new
+        self.weights = new[self.base_of] * self.variant_factor
 
     def _frame_velocities(self) -> None:
         """Per-frame velocities by forward differences inside each clip."""
@@ -148,8 +172,10 @@ class MotionLibrary:
         return torch.multinomial(self.weights, n, replacement=True, generator=generator)
 
     def other_clips(self, clips: Tensor, generator: torch.Generator | None = None) -> Tensor:
-        """(N,) for each of `clips` a different clip, uniform over the others (needs two clips)."""
-        return (clips + torch.randint(1, self.num_clips, clips.shape, generator=generator)) % self.num_clips
+        """(N,) for each of `clips` a dataset clip other than its own, uniform over the others
+        (needs two dataset clips; a clip's variants are never another's: they share its z)."""
+        n = self.num_base_clips
+        return (self.base_of[clips] + torch.randint(1, n, clips.shape, generator=generator)) % n
 
     def phase(self, clips: Tensor, times: Tensor) -> tuple[Tensor, Tensor]:
         """Episode times (N,) in seconds as times inside `clips` (looping clips wrap) and (N,)

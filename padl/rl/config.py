@@ -11,6 +11,7 @@ from padl.config import config_from_dict
 from padl.env.task_env import EnvConfig, TrackingConfig
 from padl.env.tasks.tasks import TaskConfig
 from padl.errors import PadlError
+from padl.motion.variants import VariantConfig
 from padl.rl.networks import NetworkConfig
 from padl.sim.base import check_physics_settings
 
@@ -90,6 +91,7 @@ class TrainConfig:
     checkpoint_s: float = 300.0  # save the run every this many seconds of training (0: after every iteration)
     # the dataset's clip weights replaced for this run, by clip id ("*": every clip not named)
     clip_weights: dict[str, float] | None = None
+    variants: VariantConfig = field(default_factory=VariantConfig)  # the clip variants drawn, and how often
     ppo: PPOConfig = field(default_factory=PPOConfig)
     discriminator: DiscriminatorConfig = field(default_factory=DiscriminatorConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)

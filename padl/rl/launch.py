@@ -83,7 +83,7 @@ def launch(req: TrainRequest, progress: bool = True) -> dict | None:
     under torchrun every rank trains (`padl.rl.distributed`) and only rank 0 returns it."""
     import torch
 
-    from padl.embedding.space import load_clip_latents
+    from padl.embedding.space import library_latents
     from padl.motion.dataset import load_dataset
     from padl.motion.library import MotionLibrary
     from padl.rl.trainer import train
@@ -99,8 +99,8 @@ def launch(req: TrainRequest, progress: bool = True) -> dict | None:
         raise PadlError(f"{req.out} already holds a run; use --resume to continue it")
     init, init_task = read_init(req.init, cfg) if req.init is not None else (None, None)
     torch.set_num_threads(1)
-    library = MotionLibrary(load_dataset(req.dataset))
-    latents = load_clip_latents(req.embedding, library.clip_ids)
+    library = MotionLibrary(load_dataset(req.dataset), cfg.variants)
+    latents = library_latents(req.embedding, library)
     try:
         # each rank its own episodes
         sim, env = make_run_env(cfg, library, latents, seed=cfg.seed + ranks.rank, backend=req.backend)

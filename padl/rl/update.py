@@ -77,7 +77,7 @@ def discriminator_step(t: Trainer, batch: dict[str, Tensor], idx: Tensor) -> Dis
     real_s, real_s2 = (x.to(t.device) for x in lib.sample_demo_transitions(clips, dt, t.env.generator))
     s, s2, zs = [real_s], [real_s2], [z]
     m = len(idx)
-    if lib.num_clips > 1:
+    if lib.num_base_clips > 1:
         others = lib.other_clips(clips, t.env.generator)
         oth_s, oth_s2 = (x.to(t.device) for x in lib.sample_demo_transitions(others, dt, t.env.generator))
         s, s2, zs = s + [oth_s], s2 + [oth_s2], zs + [z]
@@ -86,7 +86,7 @@ def discriminator_step(t: Trainer, batch: dict[str, Tensor], idx: Tensor) -> Dis
     k = max(1, round(d.gp_fraction * m))  # real rows under the penalty: their pass keeps its graph for it
     rs, rs2 = s[:k].requires_grad_(True), s2[:k].requires_grad_(True)
     logits = torch.cat((t.disc(rs, rs2, zs[:k]), t.disc(s[k:], s2[k:], zs[k:])))
-    other_logits = logits[m:2 * m] if lib.num_clips > 1 else z.new_zeros(0)
+    other_logits = logits[m:2 * m] if lib.num_base_clips > 1 else z.new_zeros(0)
     loss = discriminator_loss(logits[:m], logits[-m:], other_logits, (rs, rs2), d.w_d, d.w_gp, penalised=k)
     t.disc_optimizer.zero_grad(set_to_none=True)
     loss.total.backward()

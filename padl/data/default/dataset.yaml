@@ -7,6 +7,7 @@ clips:
   - a standing back somersault
   weight: 1.0
   loop: true
+  mirror: true
 - id: cartwheel
   file: cartwheel.npz
   captions:
@@ -15,6 +16,7 @@ clips:
   - a cartwheel to the side
   weight: 1.0
   loop: true
+  mirror: true
 - id: crawl
   file: crawl.npz
   captions:
@@ -23,6 +25,7 @@ clips:
   - move forward on all fours
   weight: 1.0
   loop: true
+  mirror: true
 - id: dance_a
   file: dance_a.npz
   captions:
@@ -31,6 +34,7 @@ clips:
   - dance in place and wave the arms
   weight: 1.0
   loop: true
+  mirror: true
 - id: dance_b
   file: dance_b.npz
   captions:
@@ -39,6 +43,7 @@ clips:
   - groove to the music
   weight: 1.0
   loop: true
+  mirror: true
 - id: dance_spin
   file: dance_spin.npz
   captions:
@@ -47,6 +52,7 @@ clips:
   - pirouette
   weight: 1.0
   loop: true
+  mirror: true
 - id: getup_facedown
   file: getup_facedown.npz
   captions:
@@ -55,6 +61,7 @@ clips:
   - rise from the ground after falling on the belly
   weight: 1.0
   loop: false
+  mirror: true
 - id: getup_faceup
   file: getup_faceup.npz
   captions:
@@ -63,6 +70,7 @@ clips:
   - sit up and rise to the feet
   weight: 1.0
   loop: false
+  mirror: true
 - id: jog
   file: jog.npz
   captions:
@@ -71,6 +79,12 @@ clips:
   - run at an easy pace
   weight: 1.0
   loop: true
+  mirror: true
+  turn_rates_deg_s:
+  - -30.0
+  - -15.0
+  - 15.0
+  - 30.0
 - id: jump
   file: jump.npz
   captions:
@@ -79,6 +93,7 @@ clips:
   - a big forward jump
   weight: 1.0
   loop: true
+  mirror: true
 - id: kick
   file: kick.npz
   captions:
@@ -87,6 +102,7 @@ clips:
   - kick forward
   weight: 1.0
   loop: false
+  mirror: true
 - id: punch
   file: punch.npz
   captions:
@@ -95,6 +111,7 @@ clips:
   - strike forward with the fist
   weight: 1.0
   loop: false
+  mirror: true
 - id: roll
   file: roll.npz
   captions:
@@ -103,6 +120,7 @@ clips:
   - tumble forward and come back up
   weight: 1.0
   loop: true
+  mirror: true
 - id: run
   file: run.npz
   captions:
@@ -111,6 +129,12 @@ clips:
   - run fast
   weight: 1.0
   loop: true
+  mirror: true
+  turn_rates_deg_s:
+  - -30.0
+  - -15.0
+  - 15.0
+  - 30.0
 - id: sideflip
   file: sideflip.npz
   captions:
@@ -119,6 +143,7 @@ clips:
   - an aerial side somersault
   weight: 1.0
   loop: true
+  mirror: true
 - id: spin
   file: spin.npz
   captions:
@@ -127,6 +152,7 @@ clips:
   - a full turn
   weight: 1.0
   loop: true
+  mirror: true
 - id: spinkick
   file: spinkick.npz
   captions:
@@ -135,6 +161,7 @@ clips:
   - turn and kick high
   weight: 1.0
   loop: true
+  mirror: true
 - id: stealthy_walk
   file: stealthy_walk.npz
   captions:
@@ -143,6 +170,12 @@ clips:
   - tiptoe forward quietly
   weight: 1.0
   loop: true
+  mirror: true
+  turn_rates_deg_s:
+  - -20.0
+  - -10.0
+  - 10.0
+  - 20.0
 - id: walk
   file: walk.npz
   captions:
@@ -152,6 +185,12 @@ clips:
   - walk at a normal pace
   weight: 1.0
   loop: true
+  mirror: true
+  turn_rates_deg_s:
+  - -30.0
+  - -15.0
+  - 15.0
+  - 30.0
 - id: zombie_walk
   file: zombie_walk.npz
   captions:
@@ -160,3 +199,9 @@ clips:
   - stagger forward slowly
   weight: 1.0
   loop: true
+  mirror: true
+  turn_rates_deg_s:
+  - -30.0
+  - -15.0
+  - 15.0
+  - 30.0
