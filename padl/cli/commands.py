@@ -410,10 +410,12 @@ def _cmd_play(args: argparse.Namespace) -> None:
     if args.script is not None and (args.task_command is not None or args.skill_command is not None):
         raise PadlError("give --script FILE or commands, not both")
     script = load_script(Path(args.script)) if args.script else None
+    scene = _scene(args)
     result = play(Path(args.out) if args.out else None, args.seconds, args.seed, args.task_command, args.skill_command, script,
                   Path(args.policies) if args.policies else None, args.parser,
                   Path(args.embedding) if args.embedding else None, captions=not args.no_captions,
-                  device=resolve_device(args.device), backend=args.backend)
+                  device=resolve_device(args.device), backend=args.backend, scene=scene,
+                  routing=not args.no_routing)
     _emit(result, args.json)
 
 
@@ -426,4 +428,11 @@ def _cmd_serve(args: argparse.Namespace) -> None:
     if not 0 < args.port < 65536:
         raise PadlError("--port must be in 1..65535")
     serve(args.host, args.port, Path(args.policies) if args.policies else None, args.parser,
-          device=str(resolve_device(args.device)), backend=args.backend)
+          device=str(resolve_device(args.device)), backend=args.backend, scene=_scene(args), routing=not args.no_routing)
+
+
+def _scene(args: argparse.Namespace):
+    """The scene file's scene, checked before anything loads (None: the default ring)."""
+    from padl.control.scene_file import load_scene
+
+    return load_scene(Path(args.scene)) if args.scene else None

@@ -341,6 +341,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", help="video file (.mp4 or .gif; default: no video, only the JSON summary)")
     pl.add_argument("--parser", default="minilm", help="command parser backend (default minilm)")
     pl.add_argument("--no-captions", action="store_true", help="do not draw the commands on the video")
+    pl.add_argument("--scene", help="a scene file (YAML: blocks and the character's start; docs/control.md; "
+                    "default: five blocks on a ring turned by --seed)")
+    pl.add_argument("--no-routing", action="store_true", help="go straight at the target even past other blocks")
     pl.set_defaults(func=c._cmd_play)
 
     sv = sub.add_parser("serve", parents=[shared.pol, shared.dev, shared.phys],
@@ -348,5 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
     sv.add_argument("--host", default="127.0.0.1", help="bind address (default: localhost only)")
     sv.add_argument("--port", type=int, default=8080, help="port")
     sv.add_argument("--parser", default="minilm", help="command parser backend")
+    sv.add_argument("--scene", help="a scene file (YAML: blocks and the character's start; docs/control.md)")
+    sv.add_argument("--no-routing", action="store_true", help="go straight at the target even past other blocks")
     sv.set_defaults(func=c._cmd_serve)
     return parser

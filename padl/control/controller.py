@@ -11,6 +11,7 @@ Either command may change at any step.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import torch
@@ -21,11 +22,13 @@ from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.character.observation import observation_indices, observation_size, observe_state
 from padl.character.rotations import slerp
 from padl.control.parser import TASKS, CommandParser, check_command
+from padl.control.routing import Obstacle, Router
 from padl.env.actions import action_to_pd_targets, make_action_mapping
 from padl.env.tasks.tasks import FacingTask, SkillTask, make_task
 from padl.errors import PadlError
 from padl.rl.policy import LoadedPolicy
 from padl.sim.base import SimState, Simulator
+from padl.sim.scene import block_body_name
 
 # the parser's choices, and the skill policy that acts when no task command is given
 CONTROL_TASKS = (*TASKS, "skill")
@@ -58,6 +61,16 @@ def task_goal(task: str, state: SimState, k: int | None) -> Tensor:
     return goal.goal_features(view)
 
 
+def aimed_at(state: SimState, k: int, points: dict[int, tuple[float, float]]) -> SimState:
+    """`state` with object k moved, for the characters in `points` (row -> floor point), to that
+    point at rest: the view a policy reads to walk to a waypoint instead of the object."""
+    pos, lin, ang = state.object_pos.clone(), state.object_lin_vel.clone(), state.object_ang_vel.clone()
+    for row, (x, y) in points.items():
+        pos[row, k, 0], pos[row, k, 1] = x, y
+        lin[row, k], ang[row, k] = 0.0, 0.0
+    return dataclasses.replace(state, object_pos=pos, object_lin_vel=lin, object_ang_vel=ang)
+
+
 @dataclass
 class ControlStep:
     task: str
@@ -66,12 +79,15 @@ class ControlStep:
     actions: Tensor  # (N, 31)
     pd_targets: Tensor  # (N, 31)
     state: SimState  # after the step
+    waypoints: dict[int, tuple[float, float]] = dataclasses.field(default_factory=dict)  # row -> detour point
+    detour: str | None = None  # the block routed around (the first character's), if any
 
 
 class Controller:
     """Drives every environment of `sim` (a scene with the parser's objects) from two commands."""
 
-    def __init__(self, sim: Simulator, policies: dict[str, LoadedPolicy], parser: CommandParser, skill_space):
+    def __init__(self, sim: Simulator, policies: dict[str, LoadedPolicy], parser: CommandParser, skill_space,
+                 routing: bool = True):
         missing = [o for o in parser.objects if o not in sim.object_names]
         if missing:
             raise PadlError(f"the scene has no {missing[0]} object")
@@ -90,6 +106,11 @@ class Controller:
         self.skill_command: str | None = None
         self.blend: tuple[str, float] | None = None
         self.skill_is_default = False  # whether current()'s skill was DEFAULT_SKILL
+        # location and strike go around blocks in the way (padl.control.routing); None: straight
+        self.router = Router() if routing else None
+        self._radii = [float(math.hypot(*sim.model.geom(block_body_name(o)).size[:2])) for o in sim.object_names]
+        self.last_waypoints: dict[int, tuple[float, float]] = {}
+        self.last_detour: str | None = None
 
     def set_commands(self, task_command: str | None = None, skill_command: str | None = None,
                      blend: tuple[str, float] | None = None) -> None:
@@ -152,14 +173,34 @@ class Controller:
             skill = f"{skill} ~ {other} ({weight:g})"
         return task, obj, skill, z
 
+    def route(self, task: str, obj: str | None, state: SimState) -> dict[int, tuple[float, float]]:
+        """Row -> the waypoint each character heads for first (none: straight to the target)."""
+        self.last_detour = None
+        if self.router is None or task not in ("location", "strike") or obj is None:
+            return {}
+        names, k = self.sim.object_names, self.sim.object_names.index(obj)
+        points = {}
+        for row in range(state.root_pos.shape[0]):
+            xy = [tuple(map(float, p[:2])) for p in state.object_pos[row]]
+            obstacles = [Obstacle(n, c, r) for n, c, r in zip(names, xy, self._radii)]
+            start = tuple(map(float, state.root_pos[row, :2]))
+            point = self.router.aim(row, start, obj, xy[k], obstacles)
+            if point is not None:
+                points[row] = point
+        self.last_detour = self.router.detour(0, obj)
+        return points
+
     @torch.no_grad()
     def first_action(self, state: SimState | None = None) -> tuple[str, str, str, Tensor]:
-        """Task, object, skill and the chosen policy's action (N, 31) in `state` (default: now)."""
+        """Task, object, skill and the chosen policy's action (N, 31) in `state` (default: now);
+        a location or strike policy is aimed at a waypoint past a block in its way (`route`)."""
         task, obj, skill, z = self.current()
         state = self.sim.get_state() if state is None else state
         k = None if obj is None else self.sim.object_names.index(obj)
         n = state.root_pos.shape[0]
-        obs = torch.cat((observe_state(state, self.obs_indices), task_goal(task, state, k), z.expand(n, -1)), dim=-1)
+        self.last_waypoints = self.route(task, obj, state)
+        aim = aimed_at(state, k, self.last_waypoints) if self.last_waypoints else state
+        obs = torch.cat((observe_state(state, self.obs_indices), task_goal(task, aim, k), z.expand(n, -1)), dim=-1)
         return task, obj, skill, self.policies[task].act(obs)
 
     @torch.no_grad()
@@ -179,4 +220,4 @@ class Controller:
                            torch.cat((before.object_pos[ids], before.object_quat[ids]), dim=-1).double(),
                            torch.zeros(len(ids), self.sim.num_objects, 6, dtype=torch.float64))
             state = self.sim.get_state()
-        return ControlStep(task, obj, skill, actions, targets, state)
+        return ControlStep(task, obj, skill, actions, targets, state, dict(self.last_waypoints), self.last_detour)

@@ -23,15 +23,15 @@ from padl.character.layout import QPOS_SIZE, default_qpos
 from padl.config import read_yaml
 from padl.control.controller import CONTROL_TASKS, Controller, task_towards
 from padl.control.parser import CommandParser, check_command, make_backend, plan_clauses
+from padl.control.scene_file import RING_COLOURS, Scene, ring_scene
 from padl.env.humanoid_env import compute_fallen, non_foot_mask
 from padl.errors import PadlError
 from padl.rl.policy import LoadedPolicy, load_policy
 from padl.sim import SceneConfig, SimConfig, Simulator, make_simulator
-from padl.sim.scene import ring_layout
 from padl.viz.overlay import draw_caption
 from padl.viz.render import RenderConfig, check_video_path, render_qpos, write_video
 
-OBJECTS = ("red", "green", "blue", "orange", "purple")
+OBJECTS = RING_COLOURS  # the default ring's blocks
 
 
 def default_policies_dir() -> Path:
@@ -52,16 +52,24 @@ def load_policies(root: Path, device: torch.device | str = "cpu") -> dict[str, L
     return found
 
 
-def stand_at_origin(sim: Simulator) -> None:
-    """Put the (single) character back at the origin in its default standing pose."""
-    sim.reset(torch.tensor([0]), torch.as_tensor(default_qpos())[None], torch.zeros(1, QPOS_SIZE - 1))
+def stand_at_origin(sim: Simulator, scene: Scene | None = None) -> None:
+    """Put the (single) character back at its start in its default standing pose: the scene's
+    start position and heading (default: the origin, facing +x)."""
+    qpos = torch.as_tensor(default_qpos())[None].clone()
+    if scene is not None:
+        half = math.radians(scene.heading_deg) / 2
+        qpos[0, :2] = torch.tensor(scene.start_xy, dtype=qpos.dtype)
+        qpos[0, 3:7] = torch.tensor([math.cos(half), 0.0, 0.0, math.sin(half)], dtype=qpos.dtype)
+    sim.reset(torch.tensor([0]), qpos, torch.zeros(1, QPOS_SIZE - 1))
 
 
 def make_controller(policies_dir: Path | None = None, parser: str = "minilm", embedding: Path | None = None,
                     start_angle: float = 0.0, device: torch.device | str = "cpu",
-                    backend: str = "mujoco_cpu") -> Controller:
+                    backend: str = "mujoco_cpu", scene: Scene | None = None, routing: bool = True) -> Controller:
     """One character standing at the origin among the five blocks (a 3 m ring rotated by
-    `start_angle`), driven by the task policies in `policies_dir`; the caller closes
+    `start_angle`), or in `scene` (a scene file's blocks, the parser's objects their names, the
+    character at its start), driven by the task policies in `policies_dir` (routed around blocks
+    in the way unless `routing` is off: `padl.control.routing`); the caller closes
     `controller.sim`. `parser`: the command parser's backend; `backend`: the physics'. Parser and skill
     space share one MiniLM.
 
@@ -75,12 +83,13 @@ def make_controller(policies_dir: Path | None = None, parser: str = "minilm", em
 
     policies = load_policies(policies_dir or default_policies_dir(), device)
     space = SkillSpace.load(embedding)
-    command_parser = CommandParser(list(OBJECTS), make_backend(parser, space.text_encoder))
-    scene = SceneConfig(blocks=ring_layout(list(OBJECTS), radius=3.0, start_angle=start_angle))
-    sim = make_simulator(SimConfig(backend=backend, num_envs=1, threads=1), scene)
+    scene = scene or ring_scene(start_angle)
+    command_parser = CommandParser(scene.names, make_backend(parser, space.text_encoder))
+    sim = make_simulator(SimConfig(backend=backend, num_envs=1, threads=1), SceneConfig(blocks=scene.blocks))
     try:
-        stand_at_origin(sim)
-        controller = Controller(sim, policies, command_parser, space)
+        stand_at_origin(sim, scene)
+        controller = Controller(sim, policies, command_parser, space, routing=routing)
+        controller.scene = scene
         gc.freeze()
         return controller
     except BaseException:
@@ -198,7 +207,8 @@ def caption_lines(controller: Controller, segment: Segment | None) -> list[str]:
              f"skill: {segment.skill if segment else controller.skill_command or ''}"]
     if segment is not None:
         target = f"{segment.task} {segment.object}" if segment.object else segment.task
-        lines.append(f"-> {target}" + ("  done" if segment.done_at_s is not None else ""))
+        around = f" (around {controller.last_detour})" if controller.last_detour else ""
+        lines.append(f"-> {target}{around}" + ("  done" if segment.done_at_s is not None else ""))
     return lines
 
 
@@ -219,14 +229,16 @@ def play(out: Path | None, seconds: float | None, seed: int = 0, task_command: s
          skill_command: str | None = None, script: list[ScriptEntry] | None = None, policies_dir: Path | None = None,
          parser: str = "minilm",
          embedding: Path | None = None, render: RenderConfig | None = None, progress: bool = True,
-         captions: bool = True, device: torch.device | str = "cpu", backend: str = "mujoco_cpu") -> dict:
+         captions: bool = True, device: torch.device | str = "cpu", backend: str = "mujoco_cpu",
+         scene: Scene | None = None, routing: bool = True) -> dict:
     """Simulate, render and write `out` (None: no video); -> {"commands": [{"task", "object",
     "skill", "success", "seconds"}, ...], "video": path or None}, one row per command in the
     order they ran. Success: facing held within 15 degrees for 0.5 s, location within 1 m,
     strike the block tipped, each at any time while the command ran; a skill alone: no fall
     while it ran. `seconds`: how long the command ran, or until it succeeded. A script ends once
     its last command succeeded or ran its `limit` (or at `seconds`, default: as long as the script
-    can run); commands given alone run for `seconds` (default 10)."""
+    can run); commands given alone run for `seconds` (default 10). `scene`: a scene file's
+    blocks and start (default: the ring, turned by an angle drawn from `seed`)."""
     # a compound task command ("go to the red block, then knock over the blue one") is a plan:
     # one step per clause, each until it succeeds or DEFAULT_LIMIT_S passes
     steps = len(plan_clauses(task_command)) if script is None and task_command else 1
@@ -249,7 +261,7 @@ def play(out: Path | None, seconds: float | None, seed: int = 0, task_command: s
         print("play: loading the policies, the parser and the skill embedding", file=sys.stderr, flush=True)
     torch.manual_seed(seed)
     angle = float(torch.empty(1).uniform_(-math.pi, math.pi, generator=torch.Generator().manual_seed(seed)))
-    controller = make_controller(policies_dir, parser, embedding, angle, device, backend)
+    controller = make_controller(policies_dir, parser, embedding, angle, device, backend, scene, routing)
     sim = controller.sim
     if script is None:  # the plan's clauses, their pronouns resolved by the parser
         try:

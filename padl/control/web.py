@@ -20,7 +20,8 @@ import torch
 
 from padl.character.layout import BODY_NAMES
 from padl.control.parser import MAX_COMMAND_CHARS, plan_clauses
-from padl.control.play import DEFAULT_LIMIT_S, OBJECTS, command_done, make_controller, stand_at_origin
+from padl.control.play import DEFAULT_LIMIT_S, command_done, make_controller, stand_at_origin
+from padl.control.scene_file import Scene
 from padl.errors import PadlError
 from padl.sim.base import SimState
 from padl.sim.scene import BLOCK_COLOURS, block_body_name
@@ -58,10 +59,12 @@ class WebViewer:
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, policies_dir: Path | None = None,
                  parser: str = "minilm", embedding: Path | None = None, device: str = "cpu",
-                 backend: str = "mujoco_cpu"):
+                 backend: str = "mujoco_cpu", scene: Scene | None = None, routing: bool = True):
         import viser
 
-        self.controller = make_controller(policies_dir, parser, embedding, device=device, backend=backend)
+        self.controller = make_controller(policies_dir, parser, embedding, device=device, backend=backend, scene=scene,
+                                          routing=routing)
+        self.scene = self.controller.scene
         self.sim, self.parser = self.controller.sim, self.controller.parser
         self._lock = threading.Lock()  # the simulation and the controller's commands
         self._edit_lock = threading.Lock()  # one text-box edit at a time, each applying the box's latest value
@@ -89,10 +92,11 @@ class WebViewer:
             for g in np.flatnonzero(model.geom_bodyid == b + 1):
                 _add_geom(scene, f"/character/{body}/g{g}", model, int(g))
         self._block_nodes = []
-        for colour in OBJECTS:
-            node = scene.add_frame(f"/blocks/{colour}", show_axes=False)
-            g = model.geom(block_body_name(colour)).id
-            scene.add_box(f"/blocks/{colour}/box", color=_rgb255(BLOCK_COLOURS[colour]),
+        for block in self.scene.blocks:
+            name = block.label
+            node = scene.add_frame(f"/blocks/{name}", show_axes=False)
+            g = model.geom(block_body_name(name)).id
+            scene.add_box(f"/blocks/{name}/box", color=_rgb255(BLOCK_COLOURS[block.colour]),
                           dimensions=tuple(2 * model.geom_size[g]))
             self._block_nodes.append(node)
 
@@ -177,7 +181,7 @@ class WebViewer:
 
     def reset(self) -> None:
         with self._lock:
-            stand_at_origin(self.sim)
+            stand_at_origin(self.sim, self.scene)
         self._update_nodes()  # drawn even while paused
 
     def _set_status(self, text: str) -> None:
@@ -237,8 +241,9 @@ class WebViewer:
 
 
 def serve(host: str, port: int, policies_dir: Path | None, parser: str, device: str = "cpu",
-          backend: str = "mujoco_cpu") -> None:
-    viewer = WebViewer(host, port, policies_dir, parser, device=device, backend=backend).start()
+          backend: str = "mujoco_cpu", scene: Scene | None = None, routing: bool = True) -> None:
+    viewer = WebViewer(host, port, policies_dir, parser, device=device, backend=backend, scene=scene,
+                       routing=routing).start()
     print(f"padl serve: http://{host}:{viewer.port} (Ctrl-C to stop)", flush=True)
     try:
         while True:

@@ -147,7 +147,7 @@ class MjxSimulator(Simulator):
         self.num_envs = n = config.num_envs
         self.substeps = config.substeps
         self.control_dt = float(mm.opt.timestep) * config.substeps
-        self.object_names = tuple(b.colour for b in scene.blocks)
+        self.object_names = tuple(b.label for b in scene.blocks)
         self.num_objects = len(self.object_names)
         self.dtype = jnp.float64 if precision == "float64" else jnp.float32
         self.jax_device = jax.devices()[0]

@@ -67,7 +67,7 @@ class MujocoCpuSimulator(Simulator):
         self.num_envs = n = config.num_envs
         self.substeps = config.substeps
         self.control_dt = float(m.opt.timestep) * config.substeps
-        self.object_names = tuple(b.colour for b in scene.blocks)
+        self.object_names = tuple(b.label for b in scene.blocks)
         self.num_objects = len(self.object_names)
 
         # state vector layout (time, qpos, qvel, ...), checked against MuJoCo

@@ -31,6 +31,12 @@ class BlockConfig:
     position: tuple[float, float] = (2.0, 0.0)
     size: tuple[float, float, float] = (0.4, 0.4, 1.0)  # full extents, metres
     mass: float = 5.0  # kg: light enough for the character to topple
+    name: str | None = None  # what commands and the simulator call it (None: its colour)
+    yaw_deg: float = 0.0  # its turn about the vertical
+
+    @property
+    def label(self) -> str:
+        return self.name if self.name is not None else self.colour
 
 
 @dataclass
@@ -64,18 +70,20 @@ def build_scene_model(scene: SceneConfig, mjx_compatible: bool = False) -> mujoc
     for block in scene.blocks:
         if block.colour not in BLOCK_COLOURS:
             raise PadlError(f"unknown block colour {block.colour!r} (known: {', '.join(BLOCK_COLOURS)})")
-        if block.colour in seen:
-            raise PadlError(f"two blocks share the colour {block.colour!r}")
+        if block.label in seen:
+            raise PadlError(f"two blocks share the {'colour' if block.name is None else 'name'} {block.label!r}")
         if min(block.size) <= 0 or block.mass <= 0:
-            raise PadlError(f"block {block.colour!r} needs a positive size and mass")
-        seen.add(block.colour)
+            raise PadlError(f"block {block.label!r} needs a positive size and mass")
+        seen.add(block.label)
         half = [0.5 * s for s in block.size]
+        yaw = np.deg2rad(block.yaw_deg)
         body = spec.worldbody.add_body(
-            name=block_body_name(block.colour), pos=[block.position[0], block.position[1], half[2]]
+            name=block_body_name(block.label), pos=[block.position[0], block.position[1], half[2]],
+            quat=[float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))],
         )
-        body.add_freejoint(name=block_body_name(block.colour))
+        body.add_freejoint(name=block_body_name(block.label))
         body.add_geom(
-            name=block_body_name(block.colour),
+            name=block_body_name(block.label),
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=half,
             rgba=[*BLOCK_COLOURS[block.colour], 1.0],

@@ -1,0 +1,72 @@
+"""Routing measured: episodes on a scene file from perturbed starts, with and without routing.
+
+Every episode starts from the scene's character start moved by up to `jitter_m` on the floor
+and turned by up to `jitter_deg` (drawn from `seed`), and runs a location command at the named
+block for `seconds`. An episode *arrives* when the pelvis comes within 1 m of the target (the
+location task's success) and *touches* a block other than the target when that block moves
+more than 2 cm or tilts more than 3 degrees; it succeeds when it arrives before touching any.
+All episodes run side by side, one simulated character each.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import torch
+from torch import Tensor
+
+from padl.control.controller import Controller
+from padl.control.parser import CommandParser
+from padl.control.scene_file import Scene
+from padl.rl.policy import load_policy
+from padl.sim import SceneConfig, SimConfig, make_simulator
+
+MOVED_M = 0.02
+TILTED_DEG = 3.0
+
+
+def perturbed_starts(scene: Scene, episodes: int, seed: int, jitter_m: float, jitter_deg: float) -> tuple[Tensor, Tensor]:
+    """(episodes, 2) start positions and (episodes,) headings (radians) around the scene's start."""
+    gen = torch.Generator().manual_seed(seed)
+    shift = 2 * torch.rand(episodes, 2, generator=gen, dtype=torch.float64) - 1
+    turn = 2 * torch.rand(episodes, generator=gen, dtype=torch.float64) - 1
+    xy = torch.tensor(scene.start_xy, dtype=torch.float64) + jitter_m * shift
+    return xy, math.radians(scene.heading_deg) + math.radians(jitter_deg) * turn
+
+
+def evaluate_routing(scene: Scene, target: str, policies_dir: Path, routing: bool, episodes: int = 16, seed: int = 0,
+                     seconds: float = 10.0, skill: str = "walk forward", jitter_m: float = 0.3,
+                     jitter_deg: float = 20.0, embedding: Path | None = None) -> dict:
+    """-> {"episodes", "success", "touched", "routing"}: counts over the episodes (touched: at any time)."""
+    from padl.character.layout import QPOS_SIZE, default_qpos
+    from padl.control.parser import make_backend
+    from padl.embedding.space import SkillSpace
+
+    space = SkillSpace.load(embedding)
+    policies = {"location": load_policy(Path(policies_dir) / "location")}
+    parser = CommandParser(scene.names, make_backend("minilm", space.text_encoder))
+    sim = make_simulator(SimConfig(num_envs=episodes, threads=0), SceneConfig(blocks=scene.blocks))
+    with sim:
+        xy, heading = perturbed_starts(scene, episodes, seed, jitter_m, jitter_deg)
+        qpos = torch.as_tensor(default_qpos(), dtype=torch.float64).repeat(episodes, 1)
+        qpos[:, :2] = xy
+        qpos[:, 3], qpos[:, 6] = torch.cos(heading / 2), torch.sin(heading / 2)
+        sim.reset(torch.arange(episodes), qpos, torch.zeros(episodes, QPOS_SIZE - 1, dtype=torch.float64))
+        controller = Controller(sim, policies, parser, space, routing=routing)
+        controller.set_commands(f"go to the {target} block", skill)
+        k = sim.object_names.index(target)
+        start = sim.get_state()
+        others = [i for i in range(sim.num_objects) if i != k]
+        arrived = torch.zeros(episodes, dtype=torch.bool)
+        touched = torch.zeros(episodes, dtype=torch.bool)
+        for _ in range(max(1, round(seconds / sim.control_dt))):
+            state = controller.step().state
+            near = (state.object_pos[:, k, :2] - state.root_pos[:, :2]).norm(dim=-1) < 1.0
+            arrived |= near & ~touched  # arriving counts only before any touch
+            moved = (state.object_pos[:, others, :2] - start.object_pos[:, others, :2]).norm(dim=-1) > MOVED_M
+            dot = (state.object_quat[:, others] * start.object_quat[:, others]).sum(-1).abs().clamp(max=1.0)
+            tilted = 2 * torch.rad2deg(torch.acos(dot)) > TILTED_DEG
+            touched |= (moved | tilted).any(dim=-1)
+    return {"episodes": episodes, "success": int(arrived.sum()), "touched": int(touched.sum()), "routing": routing}
+

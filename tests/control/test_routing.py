@@ -1,0 +1,83 @@
+"""Routing around blocks: the geometry, the router's memory, the controller's aim, and what it
+changes for the shipped location policy on a scene with a block halfway to the target."""
+
+import math
+
+import pytest
+import torch
+
+from padl.control.controller import Controller, aimed_at, task_goal
+from padl.control.parser import CommandParser
+from padl.control.routing import BODY_HALF_WIDTH, CLEARANCE, REACH, Obstacle, Router, blocking, side_of, waypoint
+from padl.control.scene_file import parse_scene
+from padl.embedding.space import SkillSpace
+from padl.rl.policy import load_policy
+from padl.sim import SceneConfig, SimConfig, make_simulator
+
+HALFWAY = parse_scene({"blocks": [{"name": "red", "pos": [4.0, 0.0]}, {"name": "blue", "pos": [2.0, 0.0]}]})
+
+
+def test_a_block_near_the_path_blocks_it_and_one_aside_behind_or_beyond_does_not():
+    ob = lambda x, y: Obstacle("b", (x, y), 0.28)  # noqa: E731
+    assert blocking((0, 0), (4, 0), [ob(2.0, 0.5)]) is not None
+    reach = 0.28 + CLEARANCE + BODY_HALF_WIDTH
+    assert blocking((0, 0), (4, 0), [ob(2.0, reach + 0.01)]) is None
+    assert blocking((0, 0), (4, 0), [ob(-1.0, 0.0)]) is None  # behind
+    assert blocking((0, 0), (4, 0), [ob(5.0, 0.0)]) is None  # beyond the target
+    first = blocking((0, 0), (4, 0), [Obstacle("far", (3, 0), 0.2), Obstacle("near", (1.5, 0.1), 0.2)])
+    assert first.name == "near"
+    assert side_of((0, 0), (4, 0), (1, 1)) == 1 and side_of((0, 0), (4, 0), (1, -1)) == -1
+
+
+def test_the_waypoint_stands_beside_the_block_across_the_path():
+    ob = Obstacle("b", (2.0, 0.0), 0.28)
+    left = waypoint((0, 0), (4, 0), ob, +1)
+    assert left == pytest.approx((2.0, 0.28 + CLEARANCE + BODY_HALF_WIDTH))
+    diagonal = waypoint((0, 0), (4, 4), Obstacle("b", (2.0, 2.0), 0.28), -1)
+    offset = (diagonal[0] - 2.0, diagonal[1] - 2.0)
+    assert offset[0] > 0 > offset[1] and math.hypot(*offset) == pytest.approx(0.28 + CLEARANCE + BODY_HALF_WIDTH)
+
+
+def test_the_router_keeps_its_waypoint_until_reached_then_counts_the_block_passed():
+    router, blue = Router(), [Obstacle("blue", (2.0, 0.05), 0.28), Obstacle("red", (4.0, 0.0), 0.28)]
+    first = router.aim(0, (0.0, 0.0), "red", (4.0, 0.0), blue)
+    assert first is not None and first[1] < 0  # the block leans left of the path: pass it on the right
+    assert router.detour(0, "red") == "blue"
+    assert router.aim(0, (0.5, -0.3), "red", (4.0, 0.0), blue) == first  # kept, not recomputed
+    near = (first[0] - 0.5 * REACH, first[1])
+    assert router.aim(0, near, "red", (4.0, 0.0), blue) is None  # reached: straight on
+    assert router.aim(0, (1.0, 0.0), "red", (4.0, 0.0), blue) is None  # and blue stays passed
+    assert router.aim(1, (0.0, 0.0), "red", (4.0, 0.0), blue) == first  # another character routes anew
+
+
+def test_the_controller_aims_the_policy_at_the_waypoint_only_with_routing(policies_dir):
+    policies = {"location": load_policy(policies_dir / "location")}
+    space = SkillSpace.load()
+    for routing in (True, False):
+        with make_simulator(SimConfig(num_envs=1, threads=1), SceneConfig(blocks=HALFWAY.blocks)) as sim:
+            ctl = Controller(sim, policies, CommandParser(HALFWAY.names), space, routing=routing)
+            ctl.set_commands("go to the red block", "walk forward")
+            state = sim.get_state()
+            step = ctl.step()
+            from padl.character.observation import observation_indices, observe_state
+
+            aim = aimed_at(state, 0, step.waypoints) if routing else state
+            obs = torch.cat((observe_state(state, observation_indices(sim.layout)), task_goal("location", aim, 0),
+                             space.encode_text(["walk forward"])[0][None]), dim=-1)
+            assert torch.allclose(step.actions, policies["location"].act(obs), atol=1e-5)
+            assert (step.detour == "blue") == routing and (0 in step.waypoints) == routing
+            if routing:  # the goal is the waypoint's position, not the red block's
+                goal = task_goal("location", aim, 0)[0]
+                assert goal[1].abs() > 0.5 and goal[0] == pytest.approx(2.0, abs=0.05)
+
+
+def test_routing_passes_a_block_in_the_way_that_the_straight_path_walks_into():
+    """The shipped location policy, 16 perturbed starts each way (docs/control.md, Routing)."""
+    from padl.control.play import default_policies_dir
+    from padl.eval.routing import evaluate_routing
+
+    routed = evaluate_routing(HALFWAY, "red", default_policies_dir(), routing=True, seconds=8.0)
+    straight = evaluate_routing(HALFWAY, "red", default_policies_dir(), routing=False, seconds=8.0)
+    assert straight["touched"] >= 12  # walking straight, nearly every character hits the blue block
+    assert routed["touched"] <= straight["touched"] - 4
+    assert routed["success"] >= straight["success"]
