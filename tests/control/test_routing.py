@@ -76,8 +76,8 @@ def test_routing_passes_a_block_in_the_way_that_the_straight_path_walks_into():
     from padl.control.play import default_policies_dir
     from padl.eval.routing import evaluate_routing
 
-    routed = evaluate_routing(HALFWAY, "red", default_policies_dir(), routing=True, seconds=8.0)
-    straight = evaluate_routing(HALFWAY, "red", default_policies_dir(), routing=False, seconds=8.0)
+    routed = evaluate_routing(HALFWAY, "red", default_policies_dir(), routing=True, seconds=8.0, seed=0)
+    straight = evaluate_routing(HALFWAY, "red", default_policies_dir(), routing=False, seconds=8.0, seed=0)
     assert straight["touched"] >= 12  # walking straight, nearly every character hits the blue block
     assert routed["touched"] <= straight["touched"] - 4
     assert routed["success"] >= straight["success"]

@@ -1,4 +1,5 @@
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -148,6 +149,54 @@ def test_import_is_all_or_nothing(tmp_path, rng):
     write_deepmimic(other, smooth_motion(rng, frames=10))
     ds = import_motions([other], "deepmimic", out)
     assert sorted(c.id for c in load_dataset(out, check_clips=True).clips) == ["good", "other"]
-    captions.write_text("missing: [x]\n")
-    with pytest.raises(PadlError, match="not imported"):
-        import_motions([other], "deepmimic", out, captions)
+    captions.write_text("missing: [x]\nother: [stroll]\n")  # a captions file may name more clips than one import brings
+    ds = import_motions([other], "deepmimic", out, captions)
+    assert [c.id for c in ds.clips] == ["good", "other"] and ds.clips[1].captions == ["stroll"]
+
+
+# the 87 files of ASE's sword-and-shield set (ase/data/motions/reallusion_sword_shield), by name only
+ASE_SWORD_SHIELD = (
+    [f"Atk_2xCombo0{i}" for i in range(1, 6)] + [f"Atk_3xCombo0{i}" for i in range(1, 8)]
+    + [f"Atk_4xCombo0{i}" for i in range(1, 4)]
+    + ["Atk_Jump", "Atk_Kick", "Atk_ShieldCharge", "Atk_ShieldSwipe01", "Atk_ShieldSwipe02", "Atk_SlashDown",
+       "Atk_SlashLeft", "Atk_SlashRight", "Atk_SlashUp", "Atk_Spin", "Atk_Stab"]
+    + [f"Counter_Atk0{i}" for i in range(1, 6)] + ["Dodge_Backward", "Dodgle_Left", "Dodgle_Right"]
+    + [f"Fall_{s}" for s in ("Backward", "Left", "Right", "SpinLeft", "SpinRight")]
+    + [f"Idle_{s}{z}" for s in ("Alert", "Battle", "Ready") for z in ("(0)", "")]
+    + ["Kill_2xCombo01", "Kill_2xCombo02", "Kill_3xCombo01", "Kill_3xCombo02", "Kill_4xCombo01"]
+    + [f"Run{s}" for s in ("Backward", "Forward", "Left", "Right")]
+    + [f"Shield_Block{s}" for s in ("Backward", "Crouch", "Down", "Left", "Right", "Up")]
+    + [f"Standoff_{s}" for s in ("Circle", "Feint", "Swing")]
+    + [f"Sword_ParryBackward0{i}" for i in range(1, 5)]
+    + [f"Sword_Parry{s}" for s in ("Crouch", "Down", "Left", "Right", "Up")]
+    + [f"Taunt_{s}" for s in ("PoundChest", "Roar", "ShieldKnock")]
+    + ["TurnLeft180", "TurnLeft90", "TurnRight180", "TurnRight90"]
+    + [f"Walk{s}0{i}" for s in ("Backward", "Forward", "Left", "Right") for i in (1, 2)]
+)
+
+
+def test_the_shipped_ase_captions_caption_every_file_of_the_set():
+    from importlib import resources
+
+    from padl.motion.importers import load_captions
+    from padl.motion.importers.ase import clip_id_from_path
+
+    captions = load_captions(Path(str(resources.files("padl.data") / "ase_sword_shield.yaml")))
+    ids = [clip_id_from_path(Path(f"RL_Avatar_{name}_Motion.npy")) for name in ASE_SWORD_SHIELD]
+    assert len(ids) == len(set(ids)) == 87
+    assert sorted(captions) == sorted(ids) and all(1 <= len(c) <= 3 for c in captions.values())
+    assert clip_id_from_path(Path("RL_Avatar_Idle_Alert(0)_Motion.npy")) == "Idle_Alert_0"
+
+
+def test_an_ase_import_of_part_of_the_set_takes_the_shipped_captions(tmp_path, rng):
+    from importlib import resources
+
+    sources = []
+    for name in ("Atk_Kick", "Idle_Battle(0)", "Shield_BlockCrouch"):
+        sources.append(tmp_path / f"RL_Avatar_{name}_Motion.npy")
+        write_ase(sources[-1], smooth_motion(rng, frames=8), fps=30.0)
+    shipped = Path(str(resources.files("padl.data") / "ase_sword_shield.yaml"))
+    ds = import_motions(sources, "ase", tmp_path / "out", shipped)
+    assert [c.id for c in ds.clips] == ["Atk_Kick", "Idle_Battle_0", "Shield_BlockCrouch"]
+    assert ds.clips[2].captions[0] == "raise the shield and crouch"
+    assert load_dataset(tmp_path / "out", check_clips=True).clips[1].captions[0] == "stand in a fighting stance"

@@ -35,8 +35,9 @@ def load_captions(path: Path) -> dict[str, list[str]]:
 
 
 def import_motions(sources: list[Path], fmt: str, out: Path, captions_file: Path | None = None) -> Dataset:
-    """Convert every source, then write `out/<id>.npz` and merge `out/dataset.yaml`.
-    Everything is converted and checked before anything is written."""
+    """Convert every source, then write `out/<id>.npz` and merge `out/dataset.yaml`, each clip
+    captioned from `captions_file` where it names the clip (it may name clips this import does
+    not bring). Everything is converted and checked before anything is written."""
     importer = _importer(fmt)
     captions = load_captions(captions_file) if captions_file else {}
     if out.exists() and not out.is_dir():
@@ -52,9 +53,7 @@ def import_motions(sources: list[Path], fmt: str, out: Path, captions_file: Path
             raise PadlError(f"two sources give the clip id {clip_id!r}")
         seen.add(clip_id)
         converted.append((clip_id, clip, loop))
-    unknown = set(captions) - seen
-    if unknown:
-        raise PadlError(f"captions name clips that were not imported: {', '.join(sorted(unknown))}")
+    # a captions file may caption more clips than this import brings (a whole set's, for part of it)
     entries = {e.id: e for e in existing.clips}
     for clip_id, _, loop in converted:
         old = entries.get(clip_id)

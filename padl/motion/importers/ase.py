@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import io
 import pickle
+import re
 from pathlib import Path
 
 import numpy as np
@@ -78,6 +79,8 @@ def _array(d: dict, key: str, path: Path) -> np.ndarray:
 
 
 def clip_id_from_path(path: Path) -> str:
+    """RL_Avatar_Atk_Kick_Motion.npy -> Atk_Kick; characters a clip id cannot hold become "_"
+    (RL_Avatar_Idle_Alert(0)_Motion.npy -> Idle_Alert_0)."""
     name = path.name
     for ext in (".npy",):
         if name.endswith(ext):
@@ -86,7 +89,7 @@ def clip_id_from_path(path: Path) -> str:
         name = name[len("RL_Avatar_"):]
     if name.endswith("_Motion"):
         name = name[: -len("_Motion")]
-    return name
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "clip"
 
 
 def import_ase(path: str | Path) -> tuple[str, Clip, bool]:
