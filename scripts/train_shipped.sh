@@ -9,7 +9,9 @@
 # padl/recipes/, the earlier ones that recipe with the settings they differed in. The slim
 # exports land in RUNS_DIR/policies/{skill,location,strike,facing}; compare them with the
 # shipped ones by `padl eval task` (docs/evaluation.md). A stage already finished is skipped;
-# one interrupted is resumed. About 100M samples in all: ~10 hours on a 2-core CPU.
+# one interrupted is resumed. About 100M samples in all: ~10 hours on a 2-core CPU. The recipe
+# stages run the recipes' current update (256 environments; docs/scale.md, "The learning tax");
+# the shipped policies were made with the earlier one (docs/training.md, "The shipped chain").
 set -euo pipefail
 RUNS=${1:-runs/shipped}
 PADL=${PADL:-padl}

@@ -3,6 +3,9 @@
 # weighted up.
 # Init: the facing policy before it (scripts/train_shipped.sh, stage facing_loc).
 #   padl train --recipe facing --init RUNS/facing_loc --out RUNS/facing
+# The update (256 environments, 16 minibatches, the value in 2 of the 4 passes, the discriminator
+# in 1 with the penalty on a quarter of the real rows) is the faster one of docs/scale.md, "The
+# learning tax"; the shipped policy was trained at 64 environments with every pass for all three networks.
 task: facing
 samples: 1500000
 num_envs: 256

@@ -3,6 +3,9 @@
 # weighted up, half the episodes from the standing pose, a reward for facing the block.
 # Init: the strike policy before it (scripts/train_shipped.sh, stage strike_rsi50).
 #   padl train --recipe strike --init RUNS/strike_rsi50 --out RUNS/strike
+# The update (256 environments, 16 minibatches, the value in 2 of the 4 passes, the discriminator
+# in 1 with the penalty on a quarter of the real rows) is the faster one of docs/scale.md, "The
+# learning tax"; the shipped policy was trained at 64 environments with every pass for all three networks.
 task: strike
 samples: 3000000
 num_envs: 256

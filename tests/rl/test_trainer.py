@@ -94,8 +94,8 @@ def test_a_one_clip_dataset_trains_without_other_clip_negatives(tmp_path, monkey
     losses = []
     real_loss = update_module.discriminator_loss
 
-    def recording(*args):
-        losses.append((args[2], real_loss(*args)))
+    def recording(*args, **kwargs):
+        losses.append((args[2], real_loss(*args, **kwargs)))
         return losses[-1][1]
 
     monkeypatch.setattr(update_module, "discriminator_loss", recording)
