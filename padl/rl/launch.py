@@ -1,8 +1,9 @@
 """`padl train` as a function: a request (what the user asked for) -> a checked config -> a run.
 
 Every check that can refuse a request runs before anything is written: an exact resume takes
-the run's saved config and no changes to it; a new run needs an empty folder; a warm start
-needs a policy run trained under the same action mapping.
+the run's saved config, accepting the flags of the command that started it where they equal the
+run's and refusing any that differ (`--samples` alone may grow); a new run needs an empty folder;
+a warm start needs a policy run trained under the same action mapping.
 """
 
 from __future__ import annotations
@@ -11,11 +12,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from padl.checkpoint import read_checkpoint
+from padl.config import config_to_dict
 from padl.errors import PadlError
 from padl.rl.config import TrainConfig, make_run_env, train_config_from_saved
 from padl.rl.device import resolve_device
 from padl.rl.distributed import ranks_from_env, start, stop
-from padl.rl.recipe import resolve_config
+from padl.rl.recipe import load_recipe, resolve_config
 
 
 @dataclass
@@ -38,12 +40,75 @@ class TrainRequest:
     backend: str = "mujoco_cpu"  # the physics: mujoco_cpu or mjx
 
 
+def _path_text(path: Path | None) -> str | None:
+    return str(Path(path).resolve()) if path is not None else None
+
+
+def _flat(data: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in data.items():
+        if isinstance(value, dict) and key != "clip_weights":
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _flag_for(key: str, req: TrainRequest) -> str:
+    """The flag of the request that set config key `key` (for a refusal's wording)."""
+    for item in req.overrides:
+        if item.partition("=")[0] == key:
+            return f"--set {item}"
+    for flag, name, value in (("--task", "task", req.task), ("--num-envs", "num_envs", req.num_envs),
+                              ("--seed", "seed", req.seed)):
+        if key == name and value is not None:
+            return f"{flag} {value}"
+    if req.recipe and key in _flat(load_recipe(req.recipe)):
+        return f"--recipe {req.recipe}"
+    return f"--preset {req.preset}"
+
+
+def check_resume_flags(req: TrainRequest, cfg: TrainConfig, sources: dict | None) -> None:
+    """A resume takes the flags of the command that started the run: each flag whose value equals
+    the run's is accepted, one that differs is refused naming it and both values (`--samples`
+    alone may grow). `sources`: the run's saved init, dataset and embedding (None: an older run
+    that recorded none); a dataset or embedding not given is the run's own."""
+    have = _flat(config_to_dict(cfg))
+    # the keys the given flags set, each at the value the flags give it (defaults -> preset ->
+    # recipe -> --task/--num-envs/--seed -> --set, as for a new run)
+    keys = {item.partition("=")[0] for item in req.overrides}
+    keys |= {k for k, v in (("task", req.task), ("num_envs", req.num_envs), ("seed", req.seed)) if v is not None}
+    if req.recipe:
+        keys |= set(_flat(load_recipe(req.recipe)))
+    if req.preset:
+        keys |= set(_flat(load_recipe("paper")))  # what either preset decides
+    asked = _flat(config_to_dict(resolve_config(req.recipe, req.preset or "cpu", req.overrides, task=req.task,
+                                                num_envs=req.num_envs, seed=req.seed))) if keys else {}
+    for key in sorted(keys - {"samples"}, key=lambda k: (_flag_for(k, req).startswith("--preset"), k)):
+        if have.get(key) != asked.get(key):
+            raise PadlError(f"{_flag_for(key, req)} gives {key}={asked.get(key)!r}, but the run in {req.out} has "
+                            f"{key}={have.get(key)!r}; a resumed run keeps its settings (only --samples may grow)")
+    _check_sources(req, sources)
+
+
+def _check_sources(req: TrainRequest, sources: dict | None) -> None:
+    """--init, --dataset and --embedding against what the run recorded."""
+    for flag, name in (("--init", "init"), ("--dataset", "dataset"), ("--embedding", "embedding")):
+        given = getattr(req, name)
+        if given is None:
+            continue
+        if sources is None:
+            if name == "init":
+                raise PadlError(f"{req.out} does not record what it started from; resume it without --init")
+            continue  # an older run: the flag is used as given
+        if _path_text(given) != sources.get(name):
+            raise PadlError(f"{flag} {given} differs from the run's {name} ({sources.get(name) or 'the built-in one'}); "
+                            "a resumed run keeps its settings (only --samples may grow)")
+
+
 def resolve_request(req: TrainRequest) -> TrainConfig:
-    """The config the request trains under (for a resume: the run's own, to the new sample total)."""
-    if req.init is not None and req.resume:
-        raise PadlError("--init starts a new run; it cannot be combined with --resume")
-    if req.resume and (req.overrides or req.recipe or req.preset):  # an exact resume keeps its config
-        raise PadlError("--set, --recipe and --preset change a run's config; they cannot be combined with --resume")
+    """The config the request trains under (for a resume: the run's own, to the new sample total;
+    the run's dataset and embedding fill the request's where it names none)."""
     if not req.resume:
         return resolve_config(req.recipe, req.preset or "cpu", req.overrides, task=req.task, samples=req.samples,
                               num_envs=req.num_envs, seed=req.seed)
@@ -56,14 +121,28 @@ def resolve_request(req: TrainRequest) -> TrainConfig:
         raise PadlError(f"{req.out} holds no training state (a policy average or export); "
                         "it cannot be resumed, only used with --init")
     cfg = train_config_from_saved(saved["train"], f"{req.out}/config.yaml")
-    if req.task is not None and cfg.task != req.task:
-        raise PadlError(f"{req.out} is a {cfg.task} run, not {req.task}")
+    sources = saved.get("sources") if isinstance(saved.get("sources"), dict) else None
+    check_resume_flags(req, cfg, sources)
+    if sources is not None:
+        for name in ("dataset", "embedding"):
+            if getattr(req, name) is None and sources.get(name):
+                setattr(req, name, Path(sources[name]))
     done = int(tensors["samples"])
     if req.samples is not None:
         cfg.samples = req.samples
     if cfg.samples <= done:
         raise PadlError(f"{req.out} already holds {done:,} samples; resume it with --samples above that")
     return cfg
+
+
+def run_sources(req: TrainRequest) -> dict:
+    """What the run reads besides its config, saved with it (config.yaml's `sources`): the run it
+    warm-started from, its dataset and its embedding (None: the built-in ones)."""
+    if req.resume:
+        saved = read_checkpoint(req.out)[0].get("sources")
+        if isinstance(saved, dict):
+            return dict(saved)
+    return {"init": _path_text(req.init), "dataset": _path_text(req.dataset), "embedding": _path_text(req.embedding)}
 
 
 def read_init(path: Path, cfg: TrainConfig) -> tuple[dict, str]:
@@ -94,10 +173,13 @@ def launch(req: TrainRequest, progress: bool = True) -> dict | None:
     device = resolve_device(req.device)
     if device.type == "cuda" and device.index is None and ranks.active:
         device = resolve_device(f"cuda:{ranks.local_rank}")  # one GPU per rank on each machine
+    if req.init is not None and req.resume and not (req.out / "model.pt").exists():
+        raise PadlError("--init starts a new run; it cannot be combined with --resume")
     cfg = resolve_request(req)
+    sources = run_sources(req)
     if not req.resume and (req.out / "model.pt").exists():
         raise PadlError(f"{req.out} already holds a run; use --resume to continue it")
-    init, init_task = read_init(req.init, cfg) if req.init is not None else (None, None)
+    init, init_task = read_init(req.init, cfg) if req.init is not None and not req.resume else (None, None)
     torch.set_num_threads(1)
     library = MotionLibrary(load_dataset(req.dataset), cfg.variants)
     latents = library_latents(req.embedding, library)
@@ -110,7 +192,7 @@ def launch(req: TrainRequest, progress: bool = True) -> dict | None:
     try:
         with sim:
             metrics = train(env, cfg, req.out, progress=progress, resume=req.resume, init=init, init_task=init_task,
-                            device=device, ranks=ranks)
+                            device=device, ranks=ranks, sources=sources)
     except ValueError as exc:
         raise PadlError(str(exc)) from None
     finally:

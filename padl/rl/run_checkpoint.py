@@ -72,7 +72,10 @@ def save_run(out: Path, t: Trainer, summary: dict, history: list[dict], ranks: l
     """The checkpoint folder `out`: config, the trainer's state (with every rank's `ranks`),
     `summary` as metrics.json and the history rows as history.jsonl, renamed into place together."""
     text = "".join(json.dumps(row) + "\n" for row in history)
-    write_checkpoint(out, {"train": config_to_dict(t.cfg)}, trainer_state(t, ranks), summary, files={HISTORY: text})
+    config = {"train": config_to_dict(t.cfg)}
+    if t.sources is not None:
+        config["sources"] = t.sources
+    write_checkpoint(out, config, trainer_state(t, ranks), summary, files={HISTORY: text})
 
 
 def read_history(run: Path, samples: int | None = None) -> list[dict]:

@@ -56,6 +56,7 @@ class Trainer:
         self.times = PhaseTimes()  # wall seconds per phase of this process's iterations (padl.rl.phases)
         self.samples = 0
         self.iteration = 0
+        self.sources: dict | None = None  # the run's init, dataset and embedding, saved with it (padl.rl.launch)
         # facing uses a constant 1; location and strike adapt lambda towards their reward target
         self.task_weight = cfg.reward.task_weight_init if env.task.reward_target is not None else 1.0
         self.last_track_weight = 0.0
@@ -118,10 +119,11 @@ def snapshot_dir(out: Path, samples: int) -> Path:
 
 def train(env: TaskEnv, cfg: TrainConfig, out: Path, progress: bool = True, resume: bool = False,
           init: dict | None = None, init_task: str | None = None, device: torch.device | str = "cpu",
-          ranks: Ranks = Ranks()) -> dict:
+          ranks: Ranks = Ranks(), sources: dict | None = None) -> dict:
     """Train until `cfg.samples` control samples; checkpoint at the end (and every ~5 minutes).
     With `resume`, continue the run saved in `out` exactly where it stopped; with `init`
-    (another run's tensors, trained on `init_task`), warm-start the networks from it.
+    (another run's tensors, trained on `init_task`), warm-start the networks from it. `sources`
+    (the run's init, dataset and embedding paths) is saved in config.yaml beside the config.
     -> the run's summary (metrics.json): samples, wall time (all legs), samples/s (this leg)."""
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
@@ -129,6 +131,7 @@ def train(env: TaskEnv, cfg: TrainConfig, out: Path, progress: bool = True, resu
     from padl.checkpoint import read_checkpoint
 
     trainer = Trainer(env, cfg, device, ranks)
+    trainer.sources = sources
     history: list[dict] = []
     earlier_wall = 0.0
     if resume:
