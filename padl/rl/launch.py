@@ -8,6 +8,7 @@ a warm start needs a policy run trained under the same action mapping.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -180,6 +181,11 @@ def launch(req: TrainRequest, progress: bool = True) -> dict | None:
     if not req.resume and (req.out / "model.pt").exists():
         raise PadlError(f"{req.out} already holds a run; use --resume to continue it")
     init, init_task = read_init(req.init, cfg) if req.init is not None and not req.resume else (None, None)
+    if init is not None and ranks.main:
+        fresh = [name for key, name in (("value", "value network"), ("discriminator", "discriminator")) if key not in init]
+        if fresh:  # a slim export holds the policy and its normaliser only
+            print(f"padl train: {req.init} holds no {' or '.join(fresh)}; "
+                  f"the {' and the '.join(fresh)} start fresh", file=sys.stderr, flush=True)
     torch.set_num_threads(1)
     library = MotionLibrary(load_dataset(req.dataset), cfg.variants)
     latents = library_latents(req.embedding, library)

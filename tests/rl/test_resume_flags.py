@@ -92,3 +92,12 @@ def test_samples_may_grow_and_nothing_else(run):
     with pytest.raises(PadlError, match="already holds"):
         resolve_request(_req(run, samples=32))
     assert resolve_request(_req(run, samples=10_000)).samples == 10_000
+
+
+def test_init_from_a_slim_export_says_in_one_line_what_starts_fresh(tmp_path, capsys):
+    init = default_policies_dir() / "location"  # a slim export: policy and normaliser only
+    assert main(["train", "--recipe", "strike", "--num-envs", "2", "--samples", "16", "--set", "ppo.horizon=8",
+                 "--set", "ppo.minibatches=2", "--init", str(init), "--out", str(tmp_path / "run"), "--json"]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("padl train:")]
+    assert lines == [f"padl train: {init} holds no value network or discriminator; "
+                     "the value network and the discriminator start fresh"]
