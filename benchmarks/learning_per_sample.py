@@ -13,7 +13,8 @@ recipe's documented start (`padl.rl.recipe.recipe_start`) for the task recipes a
 for the skill recipe.
 
 At each quarter it reads, per run, the mean skill reward and episode length (control steps)
-over the history rows of the quarter before it, and for task recipes the success rate of
+over the history rows of the quarter before it, for task recipes the mean task reward too and
+the success rate of
 `padl eval task` on that quarter's snapshot (standing starts, `--skill-text`, `--episodes`,
 seed 0). It prints one Markdown table: a row per quarter, a column per (variant, seed), then
 the wall seconds and samples/s of each run, and at equal wall-clock time (the after run's) the
@@ -125,6 +126,7 @@ def measure(args: argparse.Namespace, run: Path, task: str) -> dict:
         fig = {"skill_reward": quarter_mean(rows, "skill_reward", low, high),
                "episode_steps": quarter_mean(rows, "episode_steps", low, high)}
         if task != "skill":
+            fig["task_reward"] = quarter_mean(rows, "task_reward", low, high)
             snap = snapshot_at(run, high)
             fig["success"] = success_rate(args, snap) if snap is not None else None
         out["quarters"][q] = fig
@@ -147,7 +149,7 @@ def samples_label(n: int) -> str:
 
 
 def table(args: argparse.Namespace, results: dict, task: str) -> str:
-    keys = ["skill_reward", "episode_steps"] + (["success"] if task != "skill" else [])
+    keys = ["skill_reward", "episode_steps"] + (["task_reward", "success"] if task != "skill" else [])
     cols = [(v, s) for v in VARIANTS for s in args.seeds]
     head = "| samples | " + " | ".join(f"{v} s{s}" for v, s in cols) + " |"
     lines = [f"Learning check, recipe {args.recipe}: " + ", ".join(keys) + " per quarter", "", head,

@@ -3,9 +3,9 @@
 # weighted up.
 # Init: the facing policy before it (scripts/train_shipped.sh, stage facing_loc).
 #   padl train --recipe facing --init RUNS/facing_loc --out RUNS/facing
-# The update (256 environments, 16 minibatches, the value in 2 of the 4 passes, the discriminator
-# in 1 with the penalty on a quarter of the real rows) is the faster one of docs/scale.md, "The
-# learning tax"; the shipped policy was trained at 64 environments with every pass for all three networks.
+# The update (256 environments, 16 minibatches, the discriminator in 1 of the 4 passes with the
+# penalty on a quarter of the real rows) is the faster one of docs/scale.md, "The learning tax";
+# the shipped policy was trained at 64 environments with every pass for the discriminator.
 task: facing
 samples: 1500000
 num_envs: 256
@@ -13,7 +13,6 @@ snapshot_samples: 250000
 clip_weights: {"*": 0.05, walk: 1.0, jog: 1.0, run: 1.0, stealthy_walk: 1.0, zombie_walk: 1.0}
 ppo:
   minibatches: 16
-  value_epochs: 2
   lr: 2.0e-05
 discriminator:
   epochs: 1

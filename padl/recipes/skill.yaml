@@ -2,9 +2,9 @@
 # every clip of the built-in dataset, locomotion weighted up.
 # Init: the skill policy that walks, jogs and runs (scripts/train_shipped.sh, stage skill_run).
 #   padl train --recipe skill --init RUNS/skill_run --out RUNS/skill
-# The update (256 environments, 16 minibatches, the value in 2 of the 4 passes, the discriminator
-# in 1 with the penalty on a quarter of the real rows) is the faster one of docs/scale.md, "The
-# learning tax"; the shipped policy was trained at 64 environments with every pass for all three networks.
+# The update (256 environments, 16 minibatches, the discriminator in 1 of the 4 passes with the
+# penalty on a quarter of the real rows) is the faster one of docs/scale.md, "The learning tax";
+# the shipped policy was trained at 64 environments with every pass for the discriminator.
 task: skill
 samples: 12000000
 num_envs: 256
@@ -12,7 +12,6 @@ snapshot_samples: 2000000
 clip_weights: {"*": 0.5, walk: 1.0, jog: 1.0, run: 1.0, stealthy_walk: 1.0, zombie_walk: 1.0}
 ppo:
   minibatches: 16
-  value_epochs: 2
 discriminator:
   epochs: 1
   gp_fraction: 0.25

@@ -3,9 +3,9 @@
 # weighted up, half the episodes from the standing pose, a reward for facing the block.
 # Init: the strike policy before it (scripts/train_shipped.sh, stage strike_rsi50).
 #   padl train --recipe strike --init RUNS/strike_rsi50 --out RUNS/strike
-# The update (256 environments, 16 minibatches, the value in 2 of the 4 passes, the discriminator
-# in 1 with the penalty on a quarter of the real rows) is the faster one of docs/scale.md, "The
-# learning tax"; the shipped policy was trained at 64 environments with every pass for all three networks.
+# The update (256 environments, 16 minibatches, the discriminator in 1 of the 4 passes with the
+# penalty on a quarter of the real rows) is the faster one of docs/scale.md, "The learning tax";
+# the shipped policy was trained at 64 environments with every pass for the discriminator.
 task: strike
 samples: 3000000
 num_envs: 256
@@ -14,7 +14,6 @@ clip_weights: {"*": 0.05, walk: 1.0, jog: 1.0, run: 1.0, kick: 0.6, punch: 0.3, 
                stealthy_walk: 0.3, zombie_walk: 0.3}
 ppo:
   minibatches: 16
-  value_epochs: 2
   lr: 2.0e-05
 discriminator:
   epochs: 1
