@@ -20,18 +20,17 @@ import torch
 from tqdm import tqdm
 
 from padl.character.layout import QPOS_SIZE, default_qpos
+from padl.character.rotations import axis_angle_to_quat
 from padl.config import read_yaml
 from padl.control.controller import CONTROL_TASKS, Controller, task_towards
 from padl.control.parser import CommandParser, check_command, make_backend, plan_clauses
-from padl.control.scene_file import RING_COLOURS, Scene, ring_scene
+from padl.control.scene_file import Scene, ring_scene
 from padl.env.humanoid_env import compute_fallen, non_foot_mask
 from padl.errors import PadlError
 from padl.rl.policy import LoadedPolicy, load_policy
 from padl.sim import SceneConfig, SimConfig, Simulator, make_simulator
 from padl.viz.overlay import draw_caption
 from padl.viz.render import RenderConfig, check_video_path, render_qpos, write_video
-
-OBJECTS = RING_COLOURS  # the default ring's blocks
 
 
 def default_policies_dir() -> Path:
@@ -52,14 +51,20 @@ def load_policies(root: Path, device: torch.device | str = "cpu") -> dict[str, L
     return found
 
 
+def standing_qpos(xy: torch.Tensor, heading: torch.Tensor) -> torch.Tensor:
+    """(N, 2) floor positions and (N,) headings (radians about +z) -> (N, 38) the default
+    standing pose at each, float64."""
+    qpos = torch.as_tensor(default_qpos(), dtype=torch.float64).repeat(len(heading), 1)
+    qpos[:, :2] = xy
+    qpos[:, 3:7] = axis_angle_to_quat(torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64), heading.double())
+    return qpos
+
+
 def stand_at_origin(sim: Simulator, scene: Scene | None = None) -> None:
     """Put the (single) character back at its start in its default standing pose: the scene's
     start position and heading (default: the origin, facing +x)."""
-    qpos = torch.as_tensor(default_qpos())[None].clone()
-    if scene is not None:
-        half = math.radians(scene.heading_deg) / 2
-        qpos[0, :2] = torch.tensor(scene.start_xy, dtype=qpos.dtype)
-        qpos[0, 3:7] = torch.tensor([math.cos(half), 0.0, 0.0, math.sin(half)], dtype=qpos.dtype)
+    xy, heading = (scene.start_xy, scene.heading_deg) if scene is not None else ((0.0, 0.0), 0.0)
+    qpos = standing_qpos(torch.tensor([xy], dtype=torch.float64), torch.tensor([math.radians(heading)]))
     sim.reset(torch.tensor([0]), qpos, torch.zeros(1, QPOS_SIZE - 1))
 
 

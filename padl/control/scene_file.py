@@ -40,7 +40,6 @@ class Scene:
     blocks: list[BlockConfig]
     start_xy: tuple[float, float] = (0.0, 0.0)
     heading_deg: float = 0.0
-    source: str | None = None  # the file it came from (None: the default ring)
 
     @property
     def names(self) -> list[str]:
@@ -134,7 +133,7 @@ def parse_scene(raw, where: str = "scene") -> Scene:
                 raise PadlError(f"{where}: blocks {a.label!r} and {b.label!r} overlap")
         if distance_to_footprint(a, start) < CHARACTER_CLEARANCE:
             raise PadlError(f"{where}: block {a.label!r} stands within {CHARACTER_CLEARANCE:g} m of the character's start")
-    return Scene(blocks, start, heading, where)
+    return Scene(blocks, start, heading)
 
 
 def load_scene(path: Path) -> Scene:

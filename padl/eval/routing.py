@@ -39,8 +39,9 @@ def evaluate_routing(scene: Scene, target: str, policies_dir: Path, routing: boo
                      seconds: float = 10.0, skill: str = "walk forward", jitter_m: float = 0.3,
                      jitter_deg: float = 20.0, embedding: Path | None = None) -> dict:
     """-> {"episodes", "success", "touched", "routing"}: counts over the episodes (touched: at any time)."""
-    from padl.character.layout import QPOS_SIZE, default_qpos
+    from padl.character.layout import QPOS_SIZE
     from padl.control.parser import make_backend
+    from padl.control.play import standing_qpos
     from padl.embedding.space import SkillSpace
 
     space = SkillSpace.load(embedding)
@@ -48,10 +49,7 @@ def evaluate_routing(scene: Scene, target: str, policies_dir: Path, routing: boo
     parser = CommandParser(scene.names, make_backend("minilm", space.text_encoder))
     sim = make_simulator(SimConfig(num_envs=episodes, threads=0), SceneConfig(blocks=scene.blocks))
     with sim:
-        xy, heading = perturbed_starts(scene, episodes, seed, jitter_m, jitter_deg)
-        qpos = torch.as_tensor(default_qpos(), dtype=torch.float64).repeat(episodes, 1)
-        qpos[:, :2] = xy
-        qpos[:, 3], qpos[:, 6] = torch.cos(heading / 2), torch.sin(heading / 2)
+        qpos = standing_qpos(*perturbed_starts(scene, episodes, seed, jitter_m, jitter_deg))
         sim.reset(torch.arange(episodes), qpos, torch.zeros(episodes, QPOS_SIZE - 1, dtype=torch.float64))
         controller = Controller(sim, policies, parser, space, routing=routing)
         controller.set_commands(f"go to the {target} block", skill)

@@ -55,8 +55,9 @@ def _flat(data: dict, prefix: str = "") -> dict:
     return out
 
 
-def _flag_for(key: str, req: TrainRequest) -> str:
-    """The flag of the request that set config key `key` (for a refusal's wording)."""
+def _flag_for(key: str, req: TrainRequest, recipe_keys: set[str]) -> str:
+    """The flag of the request that set config key `key` (for a refusal's wording); `recipe_keys`:
+    the keys its recipe sets."""
     for item in req.overrides:
         if item.partition("=")[0] == key:
             return f"--set {item}"
@@ -64,7 +65,7 @@ def _flag_for(key: str, req: TrainRequest) -> str:
                               ("--seed", "seed", req.seed)):
         if key == name and value is not None:
             return f"{flag} {value}"
-    if req.recipe and key in _flat(load_recipe(req.recipe)):
+    if key in recipe_keys:
         return f"--recipe {req.recipe}"
     return f"--preset {req.preset}"
 
@@ -79,15 +80,16 @@ def check_resume_flags(req: TrainRequest, cfg: TrainConfig, sources: dict | None
     # recipe -> --task/--num-envs/--seed -> --set, as for a new run)
     keys = {item.partition("=")[0] for item in req.overrides}
     keys |= {k for k, v in (("task", req.task), ("num_envs", req.num_envs), ("seed", req.seed)) if v is not None}
-    if req.recipe:
-        keys |= set(_flat(load_recipe(req.recipe)))
+    recipe_keys = set(_flat(load_recipe(req.recipe))) if req.recipe else set()
+    keys |= recipe_keys
     if req.preset:
         keys |= set(_flat(load_recipe("paper")))  # what either preset decides
     asked = _flat(config_to_dict(resolve_config(req.recipe, req.preset or "cpu", req.overrides, task=req.task,
                                                 num_envs=req.num_envs, seed=req.seed))) if keys else {}
-    for key in sorted(keys - {"samples"}, key=lambda k: (_flag_for(k, req).startswith("--preset"), k)):
+    flags = {key: _flag_for(key, req, recipe_keys) for key in keys - {"samples"}}
+    for key in sorted(flags, key=lambda k: (flags[k].startswith("--preset"), k)):  # the most specific flag first
         if have.get(key) != asked.get(key):
-            raise PadlError(f"{_flag_for(key, req)} gives {key}={asked.get(key)!r}, but the run in {req.out} has "
+            raise PadlError(f"{flags[key]} gives {key}={asked.get(key)!r}, but the run in {req.out} has "
                             f"{key}={have.get(key)!r}; a resumed run keeps its settings (only --samples may grow)")
     _check_sources(req, sources)
 
