@@ -135,6 +135,8 @@ class Controller:
             if parsed.task not in self.policies:
                 raise PadlError(f"no {parsed.task} policy is loaded for {task_command!r}")
             self.task_command = task_command
+        if task_command is not None and self.router is not None:
+            self.router.reset()  # a new (or repeated) task command routes from where the character is now
         if skill_command is not None:
             self.skill_command = skill_command
         if blend is not None:

@@ -182,6 +182,8 @@ class WebViewer:
     def reset(self) -> None:
         with self._lock:
             stand_at_origin(self.sim, self.scene)
+            if self.controller.router is not None:  # back at the start: the blocks passed are ahead again
+                self.controller.router.reset()
         self._update_nodes()  # drawn even while paused
 
     def _set_status(self, text: str) -> None:

@@ -71,6 +71,18 @@ def test_the_controller_aims_the_policy_at_the_waypoint_only_with_routing(polici
                 assert goal[1].abs() > 0.5 and goal[0] == pytest.approx(2.0, abs=0.05)
 
 
+def test_a_new_task_command_routes_again_around_a_block_passed_before(policies_dir):
+    policies = {"location": load_policy(policies_dir / "location")}
+    with make_simulator(SimConfig(num_envs=1, threads=1), SceneConfig(blocks=HALFWAY.blocks)) as sim:
+        ctl = Controller(sim, policies, CommandParser(HALFWAY.names), SkillSpace.load())
+        ctl.set_commands("go to the red block", "walk forward")
+        point = ctl.step().waypoints[0]
+        blocks = [Obstacle("red", (4.0, 0.0), 0.28), Obstacle("blue", (2.0, 0.0), 0.28)]
+        assert ctl.router.aim(0, point, "red", (4.0, 0.0), blocks) is None  # reached: blue counts as passed
+        ctl.set_commands("go to the red block")  # given again, from the start
+        assert ctl.step().detour == "blue"
+
+
 def test_routing_passes_a_block_in_the_way_that_the_straight_path_walks_into():
     """The shipped location policy, 16 perturbed starts each way (docs/control.md, Routing)."""
     from padl.control.play import default_policies_dir
