@@ -324,8 +324,8 @@ def _cmd_eval_coverage(args: argparse.Namespace) -> None:
             else _compare_args(args))
     dataset = _path(args.dataset)
     results = [evaluate_coverage(ckpt, args.episodes_per_caption, emb, dataset, args.control_steps, args.seed,
-                                 backend=args.backend,
-                                 device=resolve_device(args.device)) for ckpt, emb, _ in runs]
+                                 backend=args.backend, device=resolve_device(args.device), features=args.features)
+               for ckpt, emb, _ in runs]
     if args.plot:
         plot_coverage(results, [label for _, _, label in runs], Path(args.plot))
     if args.checkpoint:
@@ -333,6 +333,32 @@ def _cmd_eval_coverage(args: argparse.Namespace) -> None:
     else:
         _emit({"compare": {label: r for (_, _, label), r in zip(runs, results)},
                "auc": {label: r["auc"] for (_, _, label), r in zip(runs, results)}}, args.json)
+
+
+def _cmd_eval_skills(args: argparse.Namespace) -> None:
+    import torch
+
+    from padl.eval.commands import confusion_lines
+    from padl.eval.plots import check_png, plot_confusion
+    from padl.eval.skills import evaluate_skills
+
+    torch.set_num_threads(1)
+    if args.plot:
+        check_png(args.plot)
+    result = evaluate_skills(Path(args.checkpoint), args.episodes_per_caption, _path(args.embedding),
+                             _path(args.dataset), args.control_steps, args.seed, backend=args.backend,
+                             device=resolve_device(args.device), features=args.features)
+    if args.plot:
+        plot_confusion(result, Path(args.plot))
+    if args.json:
+        _emit(result, True)
+        return
+    for key in ("checkpoint", "features", "trajectories", "top1", "top1_by_auc", "fall_rate"):
+        print(f"{key}: {result[key]}")
+    print("")
+    for clip, row in result["per_clip"].items():
+        print(f"{clip}: auc {row['auc']:.3f}, best-covered {row['best']}, fall rate {row['fall_rate']:.2f}")
+    print("\n".join(["", *confusion_lines(result["confusion"], "caption's clip")]))
 
 
 def _cmd_eval_interpolate(args: argparse.Namespace) -> None:

@@ -285,8 +285,27 @@ def build_parser() -> argparse.ArgumentParser:
     cov.add_argument("--dataset", help="dataset folder (default: the built-in dataset)")
     cov.add_argument("--seed", type=_seed, default=0, help="seed of the sampled actions (default 0)")
     cov.add_argument("--control-steps", type=_whole(1, 3000), default=300, help="steps per trajectory (default 300: 10 s)")
+    cov.add_argument("--features", choices=["pose", "discriminator"], default="pose",
+                     help="pose: mean per-point position error in m, eps in [0, 0.4]; discriminator: the normalised "
+                          "140 features the discriminator sees, eps in [0, 3] (default pose)")
     cov.add_argument("--plot", help="write the curve(s) to this .png")
     cov.set_defaults(func=c._cmd_eval_coverage)
+
+    sk = ev_sub.add_parser(
+        "skills", parents=[shared.json_, shared.emb, shared.dev, shared.phys],
+        help="the skill policy prompted with each caption: the clip its trajectory covers best, confusion, top-1, falls",
+    )
+    sk.add_argument("--checkpoint", required=True,
+                    help="a skill-policy run or export (e.g. padl/data/checkpoints/policies/skill)")
+    sk.add_argument("--episodes-per-caption", type=_whole(1, 64), default=1,
+                    help="trajectories per caption: the mean action, then sampled actions (default 1)")
+    sk.add_argument("--dataset", help="dataset folder with the skill space's clips (default: the built-in dataset)")
+    sk.add_argument("--seed", type=_seed, default=0, help="seed of the sampled actions (default 0)")
+    sk.add_argument("--control-steps", type=_whole(1, 3000), default=300, help="steps per trajectory (default 300: 10 s)")
+    sk.add_argument("--features", choices=["pose", "discriminator"], default="pose",
+                    help="the coverage's feature space, as in eval coverage (default pose)")
+    sk.add_argument("--plot", help="write the confusion heat map to this .png")
+    sk.set_defaults(func=c._cmd_eval_skills)
 
     ip = ev_sub.add_parser(
         "interpolate", parents=[shared.json_, shared.emb, shared.dev, shared.phys],

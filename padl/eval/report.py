@@ -14,10 +14,11 @@ from pathlib import Path
 
 from padl.errors import PadlError
 from padl.eval.commands import evaluate_commands
-from padl.eval.coverage import evaluate_coverage
+from padl.eval.coverage import caption_runs, coverage_result, evaluate_coverage
 from padl.eval.interpolate import evaluate_interpolation
-from padl.eval.plots import plot_bars, plot_coverage, plot_interpolation
+from padl.eval.plots import plot_bars, plot_confusion, plot_coverage, plot_interpolation
 from padl.eval.rollout import CONTROL_STEPS
+from padl.eval.skills import skills_result
 
 TASKS = ("skill", "facing", "location", "strike")
 SKILLS = ("walk forward", "jog forward", "run forward", "shield charge forward")  # the last: the demo's strike
@@ -60,7 +61,7 @@ def write_report(req: ReportRequest, progress: bool = True) -> dict:
         raise PadlError(f"{out}: not a folder")
     out.mkdir(parents=True, exist_ok=True)
     control = Path(__file__).resolve().parents[1] / "control" / "data"
-    stages = 1 + bool(req.compare) + len(TASKS) * len(SKILLS) + len(INTERPOLATIONS) + len(COMMAND_SETS)
+    stages = 2 + bool(req.compare) + len(TASKS) * len(SKILLS) + len(INTERPOLATIONS) + len(COMMAND_SETS)
     bar = tqdm(total=stages, desc="report", disable=not progress, leave=False)
     started = time.time()
     sections: list[dict] = []
@@ -71,19 +72,43 @@ def write_report(req: ReportRequest, progress: bool = True) -> dict:
 
     skill = policies / "skill"
     shown = _shown(policies)
-    cov = evaluate_coverage(skill, steps=req.steps, device=req.device)
+    runs = caption_runs(skill, steps=req.steps, device=req.device, same_clips=True)  # one rollout for both sections
+    cov = coverage_result(runs)
     plot_coverage([cov], ["skill"], out / "coverage.png")
     step("coverage")
     worst = sorted(cov["per_clip"].items(), key=lambda kv: kv[1])
+    eps = cov["eps"]
+    at = {e: cov["coverage"][eps.index(e)] for e in (0.1, 0.25, 0.5) if e in eps}
     sections.append({
         "title": "Dataset coverage of the skill policy",
-        "text": f"Area under the coverage curve (eps in [0, 3], normalised): {cov['auc']:.3f} over "
-                f"{cov['clips']} clips and {cov['trajectories']} captions.",
+        "text": f"Mean per-point position error in metres (23 points in the heading frame), trajectories from "
+                f"the standing pose. Area under the coverage curve (eps in [0, {eps[-1]:g}] m, normalised): "
+                f"{cov['auc']:.3f} (95 % interval {cov['auc_ci'][0]:.3f} to {cov['auc_ci'][1]:.3f}) over "
+                f"{cov['clips']} clips and {cov['trajectories']} captions; coverage "
+                + ", ".join(f"{v:.2f} at {e:g} m" for e, v in at.items())
+                + f". The standing pose alone (the start of every trajectory) scores {cov['standing']['auc']:.3f}.",
         "command": f"padl eval coverage --checkpoint {shown}/skill --plot coverage.png --json",
         "figure": "coverage.png",
-        "table": (["clip", "AUC"], [[c, f"{a:.3f}"] for c, a in worst]),
+        "table": (["clip", "AUC", "standing pose alone"],
+                  [[c, f"{a:.3f}", f"{cov['standing']['per_clip'][c]:.3f}"] for c, a in worst]),
     })
-    summary: dict = {"coverage_auc": cov["auc"]}
+    summary: dict = {"coverage_auc": cov["auc"], "coverage_auc_ci": cov["auc_ci"]}
+    sk = skills_result(runs)
+    plot_confusion(sk, out / "skills.png")
+    step("skill confusion")
+    sections.append({
+        "title": "Skill confusion",
+        "text": f"The skill policy prompted with each caption from standing; each trajectory's best-covered clip "
+                f"is the one whose coverage AUC it raises most above its standing start's. Top-1 (caption's clip = "
+                f"best-covered clip) {sk['top1']:.3f} over {sk['trajectories']} captions (by the AUC alone "
+                f"{sk['top1_by_auc']:.3f}); fall rate {sk['fall_rate']:.3f}.",
+        "command": f"padl eval skills --checkpoint {shown}/skill --plot skills.png --json",
+        "figure": "skills.png",
+        "table": (["caption's clip", "AUC", "best-covered clip", "gain over standing", "fall rate"],
+                  [[c, f"{r['auc']:.3f}", r["best"], f"{r['best_gain']:.3f}", f"{r['fall_rate']:.2f}"]
+                   for c, r in sk["per_clip"].items()]),
+    })
+    summary.update({"skills_top1": sk["top1"], "skills_fall_rate": sk["fall_rate"]})
     if req.compare:
         results = [evaluate_coverage(p, embedding=e, steps=req.steps, device=req.device) for p, e, _ in req.compare]
         labels = [label for _, _, label in req.compare]
@@ -97,7 +122,9 @@ def write_report(req: ReportRequest, progress: bool = True) -> dict:
             "command": f"padl eval coverage --compare {flags} --embeddings {embs} --labels {' '.join(labels)} "
                        "--plot coverage_compare.png --json",
             "figure": "coverage_compare.png",
-            "table": (["policy", "AUC"], [[lab, f"{r['auc']:.3f}"] for lab, r in zip(labels, results)]),
+            "table": (["policy", "AUC", "95 % interval"],
+                      [[lab, f"{r['auc']:.3f}", f"{r['auc_ci'][0]:.3f} to {r['auc_ci'][1]:.3f}"]
+                       for lab, r in zip(labels, results)]),
         })
         summary["compare_auc"] = {lab: r["auc"] for lab, r in zip(labels, results)}
 

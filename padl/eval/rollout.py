@@ -26,12 +26,14 @@ CONTROL_STEPS = 300  # 10 s at 30 Hz
 class Rollout:
     """What a rollout recorded, step 0 = the start state: char_obs (T+1, N, 140) the character
     observations (raw), root_pos (T+1, N, 3), root_vel (T+1, N, 3), heading (T+1, N, 2) the
-    unit ground direction the pelvis faces."""
+    unit ground direction the pelvis faces, qpos (T+1, N, 38) the character's joint positions
+    (root position, root quaternion, 31 hinge angles)."""
 
     char_obs: Tensor
     root_pos: Tensor
     root_vel: Tensor
     heading: Tensor
+    qpos: Tensor
 
 
 def load_skill_policy(checkpoint: Path, device: torch.device | str = "cpu") -> LoadedPolicy:
@@ -66,7 +68,7 @@ def roll_out(loaded: LoadedPolicy, qpos: Tensor, qvel: Tensor, latents: Tensor, 
         sim.reset(torch.arange(n), qpos.double(), qvel.double())
         gen = torch.Generator().manual_seed(seed)
         sample = torch.zeros(n, dtype=torch.bool) if sample is None else sample
-        records: dict[str, list[Tensor]] = {"char_obs": [], "root_pos": [], "root_vel": [], "heading": []}
+        records: dict[str, list[Tensor]] = {"char_obs": [], "root_pos": [], "root_vel": [], "heading": [], "qpos": []}
 
         def record(state) -> Tensor:
             char = observe_state(state, idx).float()
@@ -75,6 +77,7 @@ def roll_out(loaded: LoadedPolicy, qpos: Tensor, qvel: Tensor, latents: Tensor, 
             records["root_vel"].append(state.root_lin_vel.float().clone())
             yaw = heading_angle(state.root_quat.float())
             records["heading"].append(torch.stack((torch.cos(yaw), torch.sin(yaw)), dim=-1))
+            records["qpos"].append(state.character_qpos().float().clone())
             return char
 
         char = record(sim.get_state())

@@ -8,7 +8,7 @@ from padl.errors import PadlError
 from padl.eval.commands import evaluate_commands, read_tsv
 from padl.eval.coverage import coverage_curve, curve_auc, eps_grid, evaluate_coverage
 from padl.eval.interpolate import evaluate_interpolation, slerp
-from padl.eval.plots import plot_coverage, plot_interpolation
+from padl.eval.plots import plot_confusion, plot_coverage, plot_interpolation
 
 
 def test_coverage_by_hand_with_its_edge_cases():
@@ -33,7 +33,7 @@ def test_coverage_is_monotone_in_eps_on_random_points():
 def test_curve_auc_is_the_mean_height():
     eps = eps_grid(31)
     assert curve_auc(eps, torch.ones(31)) == pytest.approx(1.0)
-    assert curve_auc(eps, eps / 3.0) == pytest.approx(0.5)
+    assert curve_auc(eps, eps / eps[-1]) == pytest.approx(0.5)
     with pytest.raises(PadlError):
         curve_auc(torch.zeros(2), torch.ones(2))
 
@@ -69,12 +69,35 @@ def test_interpolation_endpoints_condition_on_the_two_commands(policies_dir, mon
     assert all(0 <= f <= 1 for f in out["fall_rate"]) and all(h > 0 for h in out["pelvis_height"])
 
 
-def test_coverage_of_a_tiny_policy_over_the_built_in_clips(policies_dir):
+def test_coverage_of_a_tiny_policy_over_the_built_in_clips(policies_dir, monkeypatch):
+    import padl.eval.coverage as coverage
+    from padl.eval.rollout import standing_starts
+
+    starts = []
+    real = coverage.roll_out
+
+    def spy(loaded, qpos, qvel, *args, **kwargs):
+        starts.append((qpos, qvel))
+        return real(loaded, qpos, qvel, *args, **kwargs)
+
+    monkeypatch.setattr(coverage, "roll_out", spy)
     out = evaluate_coverage(policies_dir / "skill", steps=5)
     assert out["clips"] == 20 and out["trajectories"] == 61 and len(out["per_clip"]) == 20
+    # the start-frame rule: every trajectory starts from the one standing pose, none from its clip's frame
+    qpos, qvel = starts[0]
+    assert out["start"] == "standing" and torch.equal(qpos, standing_starts(61)[0]) and not qvel.any()
     cov = np.asarray(out["coverage"])
+    assert out["eps"][0] == 0.0 and out["eps"][-1] == pytest.approx(0.4) and "m" in out["eps_unit"]
     assert len(cov) == len(out["eps"]) and np.all(np.diff(cov) >= 0) and 0 <= cov[0] <= cov[-1] <= 1 and cov[-1] > 0
-    assert 0 <= out["auc"] <= 1
+    assert 0 <= out["auc"] <= 1 and out["auc_ci"][0] <= out["auc"] <= out["auc_ci"][1]
+    # every trajectory holds its standing start, so no curve lies below the standing pose's own
+    assert np.all(cov >= np.asarray(out["standing"]["coverage"]) - 1e-4)
+    assert all(out["per_clip"][c] >= a - 1e-4 for c, a in out["standing"]["per_clip"].items())
+    disc = evaluate_coverage(policies_dir / "skill", steps=5, features="discriminator")
+    assert disc["features"] == "discriminator" and disc["eps"][-1] == pytest.approx(3.0) and len(disc["eps"]) == 61
+    assert np.all(np.diff(disc["coverage"]) >= 0)
+    with pytest.raises(PadlError, match="--features"):
+        evaluate_coverage(policies_dir / "skill", steps=2, features="joints")
     with pytest.raises(PadlError, match="skill policy"):
         evaluate_coverage(policies_dir / "facing", steps=2)
 
@@ -89,8 +112,15 @@ def test_plots_are_png_files(tmp_path):
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert iio.imread(p).ndim == 3
+    skills = {"clips": ["walk", "run"], "confusion": {"walk": {"walk": 3, "run": 1}, "run": {"walk": 2}},
+              "top1": 0.5, "fall_rate": 0.0}
+    paths.append(plot_confusion(skills, tmp_path / "s.png"))
+    for p in paths:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(PadlError):
         plot_coverage([curve], ["a"], tmp_path / "c.jpg")
+    with pytest.raises(PadlError):
+        plot_confusion(skills, tmp_path / "s.svg")
 
 
 def test_command_accuracy_and_confusion_from_a_tsv(tmp_path):
@@ -133,5 +163,6 @@ def test_report_on_tiny_policies_links_every_figure(policies_dir, tmp_path):
     figures = sorted(p.name for p in (tmp_path / "rep").glob("*.png"))
     assert figures == sorted(set(re.findall(r"<img src='([^']+)'", page)))
     assert figures == sorted(set(re.findall(r"\]\(([^)]+\.png)\)", md)))
-    assert {"coverage.png", "coverage_compare.png", "tasks.png", "interpolate_0.png"} <= set(figures)
+    assert {"coverage.png", "coverage_compare.png", "skills.png", "tasks.png", "interpolate_0.png"} <= set(figures)
     assert "padl eval coverage" in md and "mujoco" in md and json.dumps(out)
+    assert "## Skill confusion" in md and "padl eval skills" in md and 0 <= out["skills_top1"] <= 1
