@@ -19,6 +19,7 @@ from pathlib import Path
 import yaml
 
 from padl.control.parser import CommandParser, make_backend
+from padl.control.skills import SkillVocabulary
 from padl.eval.commands import refusal_kind
 
 DEFAULT_FILE = Path(__file__).resolve().parents[1] / "padl" / "control" / "data" / "command_eval.yaml"
@@ -29,8 +30,10 @@ def evaluate(path: Path, backend: str) -> tuple[dict, list[str]]:
     parser = CommandParser(list(data["objects"]), make_backend(backend))
     if "plans" in data:
         return evaluate_plans(parser, data["plans"], backend)
-    if data["commands"] and "expect" in data["commands"][0]:
-        return evaluate_refusals(parser, data["commands"], backend)
+    if data["commands"] and "expect" in data["commands"][0]:  # refusals: with the skill check
+        skills = SkillVocabulary.from_dataset(None, getattr(parser.backend, "encoder", None))
+        checked = CommandParser(parser.objects, parser.backend, skills)
+        return evaluate_refusals(checked, data["commands"], backend)
     hits = {"task": 0, "object": 0, "skill": 0}
     misses = []
     understood = 0
@@ -52,7 +55,8 @@ def evaluate(path: Path, backend: str) -> tuple[dict, list[str]]:
 
 
 def evaluate_refusals(parser: CommandParser, commands: list[dict], backend: str) -> tuple[dict, list[str]]:
-    """Share of commands read as expected (a skill alone, unsupported, ambiguous), and share not
+    """Share of commands read as expected (a skill alone, a skill like no clip, unsupported,
+    ambiguous), and share not
     taken as a task at all (refused or read as a skill)."""
     right, not_task, misses = 0, 0, []
     for item in commands:

@@ -408,9 +408,11 @@ def _cmd_report(args: argparse.Namespace) -> None:
 
 def _cmd_command_parse(args: argparse.Namespace) -> None:
     from padl.control.parser import CommandParser, make_backend
+    from padl.control.skills import SkillVocabulary
 
     objects = [o.strip().lower() for o in args.objects.split(",") if o.strip()]
-    parser = CommandParser(objects, make_backend(args.parser))
+    backend = make_backend(args.parser)
+    parser = CommandParser(objects, backend, SkillVocabulary.from_dataset(None, getattr(backend, "encoder", None)))
     for raw in sys.stdin.buffer:  # bytes: one undecodable line must not stop the others
         line = raw.decode("utf-8", errors="replace").rstrip("\n").rstrip("\r")
         try:
@@ -454,7 +456,8 @@ def _cmd_serve(args: argparse.Namespace) -> None:
     if not 0 < args.port < 65536:
         raise PadlError("--port must be in 1..65535")
     serve(args.host, args.port, Path(args.policies) if args.policies else None, args.parser,
-          device=str(resolve_device(args.device)), backend=args.backend, scene=_scene(args), routing=not args.no_routing)
+          device=str(resolve_device(args.device)), backend=args.backend, scene=_scene(args), routing=not args.no_routing,
+          scene_file=Path(args.scene) if args.scene else None)
 
 
 def _scene(args: argparse.Namespace):

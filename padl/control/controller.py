@@ -113,15 +113,24 @@ class Controller:
         self.last_detour: str | None = None
 
     def set_commands(self, task_command: str | None = None, skill_command: str | None = None,
-                     blend: tuple[str, float] | None = None) -> None:
+                     blend: tuple[str, float] | None = None) -> list[str]:
         """Change the task command, the skill command, or the skill blend (a second skill command
         and its weight in [0, 1]); each takes effect at the next step. None keeps the current one;
-        an empty task command clears it: the skill policy then performs the skill command alone."""
+        an empty task command clears it: the skill policy then performs the skill command alone.
+        A skill command (or blend, or a task command's manner) that the parser's skill check does
+        not understand changes nothing and keeps the current skill: -> the reasons, one per such
+        command (empty when all were understood). A task command not understood is refused."""
         if blend is not None and not 0.0 <= blend[1] <= 1.0:  # check everything before changing anything
             raise PadlError("the blend weight must be in [0, 1]")
         for text in (task_command or None, skill_command, blend[0] if blend else None):
             if text is not None:
                 check_command(text)
+        notes = []
+        kept = f"keeping the skill {self.skill_command or DEFAULT_SKILL!r}"
+        if skill_command is not None and not self._skill_understood(skill_command, notes, kept):
+            skill_command = None
+        if blend is not None and not self._skill_understood(blend[0], notes, "keeping the blend as it was"):
+            blend = None
         if task_command == "" and "skill" not in self.policies:
             raise PadlError("no skill policy is loaded to perform a skill command alone")
         skill_texts = [t for t in (skill_command, blend[0] if blend else None) if t and t not in self._latents]
@@ -130,17 +139,34 @@ class Controller:
         elif task_command is not None:
             self.parser.prefetch(task_command, self.space.text_encoder, skill_texts)
             parsed = self.parser.parse(task_command)
-            if not parsed.understood:
+            if parsed.refusal == "unknown_skill":  # a skill alone that no clip is like: nothing changes
+                notes.append(f"{parsed.reason}; keeping the commands as they were")
+                task_command = None
+            elif not parsed.understood:
                 raise PadlError(f"not understood: {task_command!r}: {parsed.reason}")
-            if parsed.task not in self.policies:
+            elif parsed.task not in self.policies:
                 raise PadlError(f"no {parsed.task} policy is loaded for {task_command!r}")
-            self.task_command = task_command
+            else:
+                if parsed.skill_reason is not None:
+                    manner = skill_command or self.skill_command or DEFAULT_SKILL
+                    notes.append(f"{parsed.skill_reason}; keeping the skill {manner!r}")
+                self.task_command = task_command
         if task_command is not None and self.router is not None:
             self.router.reset()  # a new (or repeated) task command routes from where the character is now
         if skill_command is not None:
             self.skill_command = skill_command
         if blend is not None:
             self.blend = blend
+        return notes
+
+    def _skill_understood(self, text: str, notes: list[str], kept: str) -> bool:
+        """Whether the parser's skill check (if any) understands a skill command; if not, the
+        reason and what is kept go into `notes`."""
+        reading = self.parser.skills.read(text) if self.parser.skills is not None else None
+        if reading is None or reading.understood:
+            return True
+        notes.append(f"{reading.reason}; {kept}")
+        return False
 
     @property
     def ready(self) -> bool:

@@ -27,6 +27,7 @@ import torch
 from padl.cache import BoundedDict
 from padl.control.colours import colour_table, find_colour, ground_colour
 from padl.control.plan import resolve_pronoun, split_plan
+from padl.control.skills import NearCaption, SkillVocabulary
 from padl.errors import PadlError
 
 TASKS = ("facing", "location", "strike")
@@ -61,13 +62,22 @@ class ParsedCommand:
     understood: bool = True  # False: the parser will not guess (see `reason`)
     reason: str | None = None
     alternatives: list[str] = field(default_factory=list)  # the likeliest readings, when not understood
-    refusal: str | None = None  # why not understood: unsupported, ambiguous or unclear
+    refusal: str | None = None  # why not understood: unsupported, ambiguous, unclear or unknown_skill
+    # the skill check's reading of the skill part (`padl.control.skills`), when the parser has one
+    skill_nearest: list[NearCaption] = field(default_factory=list)
+    skill_understood: bool | None = None  # None: no skill part, or no skill check
+    skill_reason: str | None = None  # why the skill part was not understood (then `skill` is None)
 
     def to_json(self) -> dict:
         out = {"command": self.command, "task": self.task, "object": self.object, "skill": self.skill,
                "understood": self.understood,
                "scores": {"task": {k: round(v, 4) for k, v in self.task_scores.items()},
                           "object": {k: round(v, 4) for k, v in self.object_scores.items()}}}
+        if self.skill_understood is not None:
+            out["skill_nearest"] = [n.to_json() for n in self.skill_nearest]
+            out["skill_understood"] = self.skill_understood
+            if not self.skill_understood:
+                out["skill_reason"] = self.skill_reason
         if not self.understood:
             out["reason"], out["alternatives"] = self.reason, self.alternatives
         return out
@@ -327,9 +337,15 @@ def plan_clauses(command: str) -> list[str]:
 
 
 class CommandParser:
-    """Task command (possibly with a skill in it) -> ParsedCommand, cached per command."""
+    """Task command (possibly with a skill in it) -> ParsedCommand, cached per command.
 
-    def __init__(self, objects: list[str], backend: ParserBackend | None = None):
+    `skills`: the skill check (`padl.control.skills`) for the skill a command names; None: every
+    skill is taken as given. A skill alone that no clip is like is not understood (refusal
+    `unknown_skill`, its nearest captions the alternatives); a task command whose manner no clip is
+    like keeps its task and drops the manner (`skill` None, `skill_reason` says why)."""
+
+    def __init__(self, objects: list[str], backend: ParserBackend | None = None,
+                 skills: SkillVocabulary | None = None):
         if not objects:
             raise PadlError("at least one object is needed")
         table = colour_table()
@@ -340,6 +356,7 @@ class CommandParser:
             raise PadlError("two objects share a colour")
         self.objects = list(objects)
         self.backend = backend or MiniLMBackend()
+        self.skills = skills
         self._cache: BoundedDict[str, ParsedCommand] = BoundedDict(MAX_CACHED_COMMANDS)
 
     def prefetch(self, command: str, encoder, extra: list[str]) -> None:
@@ -347,7 +364,10 @@ class CommandParser:
         when the backend uses that same encoder (about 14 ms instead of 2 x 11 ms for MiniLM)."""
         texts = list(extra)
         if command not in self._cache and getattr(self.backend, "encoder", None) is encoder:
-            texts += self.backend.texts_to_encode(split_command(command)[0])
+            task_command, skill = split_command(command)
+            texts += self.backend.texts_to_encode(task_command)
+            if self.skills is not None and self.skills.encoder is encoder:
+                texts += self.skills.texts_to_encode(skill or command)
         if texts:
             encoder.encode(texts)
 
@@ -364,13 +384,30 @@ class CommandParser:
     def parse(self, command: str) -> ParsedCommand:
         check_command(command)
         if command not in self._cache:
-            self._cache[command] = self._parse(command)
+            self._cache[command] = self._check_skill(self._parse(command))
         return self._cache[command]
+
+    def _check_skill(self, parsed: ParsedCommand) -> ParsedCommand:
+        if self.skills is None or not parsed.skill or (not parsed.understood and parsed.task != "skill"):
+            return parsed
+        reading = self.skills.read(parsed.skill)
+        parsed.skill_nearest, parsed.skill_understood = list(reading.nearest), reading.understood
+        if reading.understood:
+            return parsed
+        parsed.skill_reason = reading.reason
+        if parsed.task == "skill":
+            return _not_understood(parsed, "unknown_skill", reading.reason, [n.caption for n in reading.nearest])
+        parsed.skill = None  # the task stands; its manner falls back to the current skill command
+        return parsed
 
     def _parse(self, command: str) -> ParsedCommand:
         task_command, skill = split_command(command)
         names = self.backend.names_object(task_command, self.objects)
-        if not names and not (_mentions_object(task_command) or _PRONOUN_OBJECT.search(task_command)):
+        # a thing of a colour alone ("write a poem about autumn", "swim across the lake") is no
+        # block: without an object word, a colour, an object's name or a pronoun, a skill alone
+        words = re.findall(r"[a-z]+", task_command.lower())
+        if not (_mentions_object(task_command) or _PRONOUN_OBJECT.search(task_command)
+                or any(o in words for o in self.objects)):
             return ParsedCommand(command, "skill", None, command.strip(), {}, {})  # a skill alone
         tasks = self.backend.task_scores(task_command)
         objs = self.backend.object_scores(task_command, self.objects)

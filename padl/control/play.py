@@ -25,6 +25,7 @@ from padl.config import read_yaml
 from padl.control.controller import CONTROL_TASKS, Controller, task_towards
 from padl.control.parser import CommandParser, check_command, make_backend, plan_clauses
 from padl.control.scene_file import Scene, ring_scene
+from padl.control.skills import SkillVocabulary
 from padl.env.humanoid_env import compute_fallen, non_foot_mask
 from padl.errors import PadlError
 from padl.rl.policy import LoadedPolicy, load_policy
@@ -68,15 +69,58 @@ def stand_at_origin(sim: Simulator, scene: Scene | None = None) -> None:
     sim.reset(torch.tensor([0]), qpos, torch.zeros(1, QPOS_SIZE - 1))
 
 
+@dataclass
+class ControllerParts:
+    """What a controller needs besides its scene, loaded once: the task policies, the skill space,
+    the command parser's backend and the skill check (a viewer builds a controller per scene)."""
+
+    policies: dict[str, LoadedPolicy]
+    space: object  # padl.embedding.space.SkillSpace
+    backend: object  # padl.control.parser.ParserBackend
+    skills: SkillVocabulary
+
+
+def load_controller_parts(policies_dir: Path | None = None, parser: str = "minilm", embedding: Path | None = None,
+                          device: torch.device | str = "cpu") -> ControllerParts:
+    """The policies in `policies_dir` (default: the shipped ones), the skill space `embedding`
+    (default: the shipped one), the parser backend `parser` and the skill check on the space's
+    captions. Parser, skill check and skill space share one MiniLM."""
+    from padl.embedding.space import SkillSpace
+
+    policies = load_policies(policies_dir or default_policies_dir(), device)
+    space = SkillSpace.load(embedding)
+    return ControllerParts(policies, space, make_backend(parser, space.text_encoder), SkillVocabulary.for_space(space))
+
+
+def build_controller(parts: ControllerParts, scene: Scene, backend: str = "mujoco_cpu",
+                     routing: bool = True) -> Controller:
+    """One character at the scene's start among its blocks, driven by `parts` (routed around
+    blocks in the way unless `routing` is off: `padl.control.routing`); the caller closes
+    `controller.sim`. `backend`: the physics'."""
+    command_parser = CommandParser(scene.names, parts.backend, parts.skills)
+    sim = make_simulator(SimConfig(backend=backend, num_envs=1, threads=1), SceneConfig(blocks=scene.blocks))
+    try:
+        stand_at_origin(sim, scene)
+        controller = Controller(sim, parts.policies, command_parser, parts.space, routing=routing)
+        controller.scene = scene
+        return controller
+    except BaseException:
+        sim.close()
+        raise
+
+
+def ring_angle(seed: int) -> float:
+    """The turn of the default ring (radians) that `seed` draws."""
+    return float(torch.empty(1).uniform_(-math.pi, math.pi, generator=torch.Generator().manual_seed(seed)))
+
+
 def make_controller(policies_dir: Path | None = None, parser: str = "minilm", embedding: Path | None = None,
                     start_angle: float = 0.0, device: torch.device | str = "cpu",
                     backend: str = "mujoco_cpu", scene: Scene | None = None, routing: bool = True) -> Controller:
     """One character standing at the origin among the five blocks (a 3 m ring rotated by
     `start_angle`), or in `scene` (a scene file's blocks, the parser's objects their names, the
-    character at its start), driven by the task policies in `policies_dir` (routed around blocks
-    in the way unless `routing` is off: `padl.control.routing`); the caller closes
-    `controller.sim`. `parser`: the command parser's backend; `backend`: the physics'. Parser and skill
-    space share one MiniLM.
+    character at its start): `load_controller_parts` then `build_controller`; the caller closes
+    `controller.sim`.
 
     Everything allocated up to here is frozen out of the garbage collector's sight
     (`gc.freeze`): a full collection over the ~0.5M objects of MiniLM, its tokenizer
@@ -84,22 +128,10 @@ def make_controller(policies_dir: Path | None = None, parser: str = "minilm", em
     own in the middle of a command in a long-running `padl serve`."""
     import gc
 
-    from padl.embedding.space import SkillSpace
-
-    policies = load_policies(policies_dir or default_policies_dir(), device)
-    space = SkillSpace.load(embedding)
-    scene = scene or ring_scene(start_angle)
-    command_parser = CommandParser(scene.names, make_backend(parser, space.text_encoder))
-    sim = make_simulator(SimConfig(backend=backend, num_envs=1, threads=1), SceneConfig(blocks=scene.blocks))
-    try:
-        stand_at_origin(sim, scene)
-        controller = Controller(sim, policies, command_parser, space, routing=routing)
-        controller.scene = scene
-        gc.freeze()
-        return controller
-    except BaseException:
-        sim.close()
-        raise
+    parts = load_controller_parts(policies_dir, parser, embedding, device)
+    controller = build_controller(parts, scene or ring_scene(start_angle), backend, routing)
+    gc.freeze()
+    return controller
 
 
 DEFAULT_LIMIT_S = 8.0  # how long a command may run before an untimed entry after it takes over
@@ -207,13 +239,18 @@ class Segment:
                 "seconds": round(seconds, 4), "skill_default": self.skill_default}
 
 
-def caption_lines(controller: Controller, segment: Segment | None) -> list[str]:
+NOTE_SHOWN_S = 3.0  # how long the video's caption shows a command that was not understood
+
+
+def caption_lines(controller: Controller, segment: Segment | None, note: str | None = None) -> list[str]:
     lines = [f"task: {controller.task_command or '(none: the skill alone)'}",
              f"skill: {segment.skill if segment else controller.skill_command or ''}"]
     if segment is not None:
         target = f"{segment.task} {segment.object}" if segment.object else segment.task
         around = f" (around {controller.last_detour})" if controller.last_detour else ""
         lines.append(f"-> {target}{around}" + ("  done" if segment.done_at_s is not None else ""))
+    if note is not None:
+        lines.append(note)
     return lines
 
 
@@ -265,8 +302,7 @@ def play(out: Path | None, seconds: float | None, seed: int = 0, task_command: s
     if progress:
         print("play: loading the policies, the parser and the skill embedding", file=sys.stderr, flush=True)
     torch.manual_seed(seed)
-    angle = float(torch.empty(1).uniform_(-math.pi, math.pi, generator=torch.Generator().manual_seed(seed)))
-    controller = make_controller(policies_dir, parser, embedding, angle, device, backend, scene, routing)
+    controller = make_controller(policies_dir, parser, embedding, ring_angle(seed), device, backend, scene, routing)
     sim = controller.sim
     if script is None:  # the plan's clauses, their pronouns resolved by the parser
         try:
@@ -277,6 +313,7 @@ def play(out: Path | None, seconds: float | None, seed: int = 0, task_command: s
             sim.close()
             raise
     frames, texts, segments = [], [], []
+    notes: list[dict] = []  # commands not understood, and what was kept instead
     hold = max(1, round(HOLD_FACING_S / sim.control_dt))
     non_foot = non_foot_mask(sim.layout)
     with sim:
@@ -291,7 +328,10 @@ def play(out: Path | None, seconds: float | None, seed: int = 0, task_command: s
             seg = segments[-1] if segments else None
             while pending and _due(pending[0], t, current, entry_start, seg):
                 current, entry_start = pending.pop(0), t
-                controller.set_commands(current.task, current.skill, current.blend)
+                for note in controller.set_commands(current.task, current.skill, current.blend):
+                    notes.append({"at": round(t, 4), "note": note})
+                    if progress:
+                        print(f"play: at {t:.1f} s: {note}", file=sys.stderr, flush=True)
                 if seg is not None and seg.end_s is None:
                     seg.end_s = t
                 seg, within = None, 0
@@ -314,7 +354,8 @@ def play(out: Path | None, seconds: float | None, seed: int = 0, task_command: s
             elif step.task == "facing":
                 within = 0
             frames.append(sim.full_qpos(0))
-            texts.append(caption_lines(controller, seg) if captions else [])
+            shown = [n["note"] for n in notes if t - n["at"] < NOTE_SHOWN_S]
+            texts.append(caption_lines(controller, seg, shown[-1] if shown else None) if captions else [])
         for seg in segments:
             if seg.end_s is None:
                 seg.end_s = steps * sim.control_dt
@@ -327,7 +368,8 @@ def play(out: Path | None, seconds: float | None, seed: int = 0, task_command: s
             images = tqdm(images, total=len(frames), desc="play: rendering", unit="frame", leave=False,
                           disable=not progress)
             write_video(images, out, 1.0 / sim.control_dt)
-    return {"commands": [s.to_json() for s in segments], "video": str(out.resolve()) if out is not None else None}
+    return {"commands": [s.to_json() for s in segments], "notes": notes,
+            "video": str(out.resolve()) if out is not None else None}
 
 
 def _due(entry: ScriptEntry, t: float, current: ScriptEntry | None, started: float, seg: Segment | None) -> bool:

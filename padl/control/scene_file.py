@@ -46,6 +46,14 @@ class Scene:
         return [b.label for b in self.blocks]
 
 
+def shipped_scenes() -> dict[str, Path]:
+    """The scene files padl ships (`padl/data/scenes/*.yaml`), by name (the file's stem)."""
+    from importlib import resources
+
+    folder = Path(str(resources.files("padl.data") / "scenes"))
+    return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
+
+
 def ring_scene(start_angle: float = 0.0) -> Scene:
     """The default scene: the five blocks on a 3 m ring rotated by `start_angle` (radians)."""
     return Scene(ring_layout(list(RING_COLOURS), radius=3.0, start_angle=start_angle))

@@ -4,8 +4,9 @@ confusion tables of both.
 Files: tab-separated lines `command<TAB>task<TAB>object[,object]` (the objects a reading may
 name, any of them right; empty: no object; lines starting with # are comments), or the YAML
 evaluation sets of `padl/control/data/`: `commands: [{command, task, object}]`, refusal sets
-(`commands: [{command, expect}]`: the wanted reading is skill, unsupported or ambiguous, the
-parser's is its refusal kind, `task` where it took the command as a task), and plan sets
+(`commands: [{command, expect}]`: the wanted reading is skill, unknown_skill (a skill alone
+that no clip is like), unsupported or ambiguous; the parser's is its refusal kind, `task` where
+it took the command as a task), and plan sets
 (`plans: [{command, steps: [[task, object], ...]}]`, one row per step; a missing step reads
 "none")."""
 
@@ -16,6 +17,7 @@ from pathlib import Path
 
 from padl.config import read_yaml
 from padl.control.parser import CommandParser, make_backend
+from padl.control.skills import SkillVocabulary
 from padl.errors import PadlError
 
 MAX_ROWS = 100_000
@@ -76,10 +78,11 @@ def read_cases(path: Path) -> tuple[list[CommandCase], list[str] | None]:
 
 
 def refusal_kind(parsed) -> str:
-    """What the parser made of a command it should not take as a task: skill, unsupported,
-    ambiguous, unclear, or task (it took it as a task: wrong)."""
+    """What the parser made of a command it should not take as a task: skill, unknown_skill (a
+    skill alone the skill check refused), unsupported, ambiguous, unclear, or task (it took it
+    as a task: wrong)."""
     if parsed.task == "skill":
-        return "skill"
+        return "skill" if parsed.understood else "unknown_skill"
     if parsed.understood:
         return "task"
     return parsed.refusal
@@ -109,7 +112,9 @@ def evaluate_commands(path: Path, objects: list[str] | None = None, parser: str 
         raise PadlError("give --objects red,green,... (a .tsv file names none)")
     if not cases:
         raise PadlError(f"{path}: no commands")
-    command_parser = CommandParser([o.lower() for o in objects], make_backend(parser))
+    backend = make_backend(parser)
+    skills = SkillVocabulary.from_dataset(None, getattr(backend, "encoder", None))
+    command_parser = CommandParser([o.lower() for o in objects], backend, skills)
     task_conf: dict[str, dict[str, int]] = {}
     obj_conf: dict[str, dict[str, int]] = {}
     task_right = obj_right = obj_cases = 0

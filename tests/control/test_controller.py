@@ -77,7 +77,7 @@ def test_padl_play_writes_a_video_and_a_summary(policies_dir, tmp_path, capsys):
     assert main(["play", "--task-command", "go to the green block", "--skill-command", "jog", "--seconds", "0.5",
                  "--out", str(out), "--policies", str(policies_dir), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert set(summary) == {"commands", "video"} and summary["video"] == str(out.resolve())
+    assert set(summary) == {"commands", "notes", "video"} and summary["video"] == str(out.resolve())
     (only,) = summary["commands"]
     assert set(only) == {"task", "object", "skill", "success", "seconds", "skill_default"}
     assert (only["task"], only["object"], only["skill"]) == ("location", "green", "jog") and not only["skill_default"]

@@ -42,3 +42,46 @@ def test_each_example_parses_as_written(block):
     for entry in entries:
         if entry.task == "":
             assert entry.skill  # the skill policy needs a skill command to perform
+
+
+def _json_blocks() -> list[dict]:
+    import json
+
+    text = DOC.read_text(encoding="utf-8")
+    return [json.loads(b) for b in re.findall(r"^```json\n(.*?)^```", text, flags=re.MULTILINE | re.DOTALL)]
+
+
+def _shown_in(shown, got) -> bool:
+    """Whether every key and value the page shows is in the parser's answer (numbers to 1e-4)."""
+    if isinstance(shown, dict):
+        return isinstance(got, dict) and all(k in got and _shown_in(v, got[k]) for k, v in shown.items())
+    if isinstance(shown, list):
+        return isinstance(got, list) and len(shown) == len(got) and all(map(_shown_in, shown, got))
+    if isinstance(shown, float) and isinstance(got, (int, float)):
+        return abs(shown - got) < 1e-4
+    return shown == got
+
+
+def test_the_parse_json_examples_are_the_parsers_answers():
+    from padl.control.parser import CommandParser, check_command, make_backend
+    from padl.control.skills import SkillVocabulary
+    from padl.errors import PadlError
+
+    examples = _json_blocks()
+    assert len(examples) >= 8
+    backend = make_backend("minilm")
+    parser = CommandParser(["red", "green", "blue", "orange", "purple"], backend,
+                           SkillVocabulary.from_dataset(None, backend.encoder))
+    kinds = set()
+    for shown in examples:
+        if "error" in shown:
+            with pytest.raises(PadlError, match=shown["error"]):
+                check_command(shown["command"])
+            kinds.add("error")
+            continue
+        got = parser.parse(shown["command"]).to_json()
+        got["plan"] = [{"command": s.command, "task": s.task, "object": s.object, "skill": s.skill}
+                       for s in parser.parse_plan(shown["command"])]
+        assert _shown_in(shown, got), (shown, got)
+        kinds.add((got["task"] == "skill", got["understood"], got.get("skill_understood"), len(got["plan"]) > 1))
+    assert len(kinds) >= 7  # each kind of answer once

@@ -6,7 +6,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from padl.control.parser import MIN_TASK_CONFIDENCE, CommandParser, ParserBackend
+from padl.control.parser import MIN_TASK_CONFIDENCE, CommandParser, ParserBackend, make_backend
+from padl.control.skills import SkillVocabulary
 
 DATA = Path(__file__).resolve().parents[2] / "padl" / "control" / "data"
 OBJECTS = ["red", "green", "blue", "orange", "purple"]
@@ -14,7 +15,8 @@ OBJECTS = ["red", "green", "blue", "orange", "purple"]
 
 @pytest.fixture(scope="module")
 def parser():
-    return CommandParser(OBJECTS)
+    backend = make_backend("minilm")
+    return CommandParser(OBJECTS, backend, SkillVocabulary.from_dataset(None, backend.encoder))
 
 
 def test_a_skill_alone_is_a_skill_for_the_skill_policy(parser):

@@ -5,6 +5,7 @@ import shutil
 import time
 
 import pytest
+import torch
 
 chromium = shutil.which("chromium") or shutil.which("chromium-browser")
 pytestmark = pytest.mark.skipif(chromium is None, reason="Debian chromium is not installed (make setup installs it)")
@@ -138,6 +139,131 @@ def test_the_viewer_under_abuse(policies_dir):
             assert _rss_mb() - rss < 60  # flat: no growth with the commands sent
             steps = viewer.steps
             assert _wait(lambda: viewer.steps > steps + 10)  # and still simulating
+            browser.close()
+    finally:
+        viewer.close()
+
+
+def _launch(p):
+    return p.chromium.launch(executable_path=chromium, headless=True,
+                             args=["--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"])
+
+
+def _character_pixels(viewer, page):
+    """Where the page draws the character: the frame paused, a screenshot with the character and
+    one without; -> (pixels that differ, their centre as a share of the width and height)."""
+    import io
+
+    import imageio.v3 as iio
+    import numpy as np
+
+    viewer.paused = True
+    steps = viewer.steps
+    time.sleep(0.3)
+    assert viewer.steps <= steps + 1
+    time.sleep(0.7)  # the page has drawn the last pose
+    shown = iio.imread(io.BytesIO(page.screenshot()))[..., :3].astype(int)
+    viewer.character_node.visible = False
+    time.sleep(1.0)
+    hidden = iio.imread(io.BytesIO(page.screenshot()))[..., :3].astype(int)
+    viewer.character_node.visible = True
+    viewer.paused = False
+    rows, cols = np.nonzero(np.abs(shown - hidden).max(axis=-1) > 24)
+    if len(rows) == 0:
+        return 0, (None, None)
+    return len(rows), (cols.mean() / shown.shape[1], rows.mean() / shown.shape[0])
+
+
+def test_the_camera_follows_the_character_and_the_target_is_outlined():
+    """The shipped location policy jogs to a block 14 m away (behind the first view's camera);
+    the character stays drawn near the middle of the page all along, the red block outlined."""
+    from playwright.sync_api import sync_playwright
+
+    from padl.control.scene_file import parse_scene
+    from padl.control.web import WebViewer
+
+    scene = parse_scene({"blocks": [{"name": "red", "pos": [14.0, 0.0]}, {"name": "blue", "pos": [0.0, 6.0]}]})
+    viewer = WebViewer("127.0.0.1", 0, scene=scene).start()
+    try:
+        with sync_playwright() as p:
+            browser = _launch(p)
+            page = browser.new_page()
+            page.goto(f"http://127.0.0.1:{viewer.port}")
+            page.locator("xpath=//*[normalize-space(text())='Task command']/following::input[1]").wait_for(timeout=60000)
+            assert _wait(lambda: len(viewer.server.get_clients()) == 1)
+            viewer.set_commands(task="go to the red block", skill="jog forward")
+            assert viewer.target == "red"
+            start = viewer.steps
+            seen, distances = [], []
+            for after in (30, 150, 300):  # control steps: 1 s, 5 s and 10 s of the run
+                assert _wait(lambda: viewer.steps >= start + after, timeout=120)
+                assert viewer._highlights["red"].visible and not viewer._highlights["blue"].visible
+                seen.append(_character_pixels(viewer, page))
+                camera = next(iter(viewer.server.get_clients().values())).camera
+                look, pelvis = torch.tensor(camera.look_at), viewer.sim.get_state().root_pos[0].double()
+                assert (look[:2] - pelvis[:2]).norm() < 0.5  # looking at the character
+                distances.append(float((torch.tensor(camera.position) - look).norm()))
+            moved = float(viewer.sim.get_state().root_pos[0, 0])
+            assert moved > 6.0, moved  # far from where the first view looks
+            assert max(distances) - min(distances) < 0.5, distances  # from about the same distance all along
+            for pixels, (x, y) in seen:
+                assert pixels > 300, seen
+                assert 0.2 < x < 0.8 and 0.2 < y < 0.8, seen
+            # a fixed view: the camera stays put and the character leaves it
+            viewer.follow_box.value = False
+            camera = next(iter(viewer.server.get_clients().values())).camera
+            look = tuple(camera.look_at)
+            where = viewer.sim.get_state().root_pos[0, :2].clone()
+            steps = viewer.steps
+            assert _wait(lambda: viewer.steps > steps + 45, timeout=60)
+            assert (viewer.sim.get_state().root_pos[0, :2] - where).norm() > 0.5  # the character went on
+            assert tuple(camera.look_at) == pytest.approx(look, abs=1e-6)  # the camera did not
+            browser.close()
+    finally:
+        viewer.close()
+
+
+def test_the_status_line_tells_done_refusals_and_a_new_scene():
+    from playwright.sync_api import sync_playwright
+
+    from padl.control.web import RING, WebViewer
+
+    viewer = WebViewer("127.0.0.1", 0).start()
+    try:
+        with sync_playwright() as p:
+            browser = _launch(p)
+            page = browser.new_page()
+            page.goto(f"http://127.0.0.1:{viewer.port}")
+            task_box = page.locator("xpath=//*[normalize-space(text())='Task command']/following::input[1]")
+            task_box.wait_for(timeout=60000)
+            shown = []  # every status line the page was sent
+            real = viewer._set_status
+            viewer._set_status = lambda text: (shown.append(text), real(text))
+            task_box.fill("turn to face the blue block")
+            task_box.press("Enter")
+            page.get_by_text("done after", exact=False).first.wait_for(timeout=60000)  # the facing policy turned
+            assert viewer.outcome == "done"
+            facing = [i for i, text in enumerate(shown) if "task: **facing**" in text]
+            done = [i for i in facing if "**done**" in shown[i]]
+            assert facing and done and facing[0] < done[0]  # first the reading alone, then "done" with it
+            skill_box = page.locator("xpath=//*[normalize-space(text())='Skill command']/following::input[1]")
+            skill_box.fill("fly to the moon")
+            skill_box.press("Enter")
+            page.get_by_text("no clip is like", exact=False).first.wait_for(timeout=20000)
+            assert viewer.controller.skill_command is None and "walk forward" in viewer.status
+            # a new scene from the page: a shipped scene file, then the ring turned by a seed
+            assert "halfway" in viewer.scene_files
+            viewer.scene_dropdown.value = "halfway"
+            page.get_by_role("button", name="New scene").click()
+            assert _wait(lambda: viewer.scene.names == ["red", "blue"], timeout=30)
+            assert list(viewer.sim.object_names) == ["red", "blue"] and viewer.controller.task_command is None
+            page.get_by_text("waiting for a task command", exact=False).first.wait_for(timeout=20000)
+            first = viewer.sim.get_state().object_pos[0, 0].clone()
+            viewer.new_scene(RING, 7)
+            assert len(viewer.scene.names) == 5
+            assert not (viewer.sim.get_state().object_pos[0, 0] - first).abs().max() < 1e-3
+            steps = viewer.steps
+            assert _wait(lambda: viewer.steps > steps + 5)  # simulating the new scene
             browser.close()
     finally:
         viewer.close()

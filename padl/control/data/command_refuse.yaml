@@ -1,5 +1,6 @@
 # Task commands the parser must not take as one of its tasks. Scene objects: red, green, blue,
 # orange, purple. `expect`: "skill" (no object: the command is a skill for the skill policy),
+# "unknown_skill" (no object, and a skill no clip is like: `padl.control.skills` refuses it),
 # "unsupported" (an object, but no task of padl's covers what is asked), "ambiguous" (a task,
 # but no word says which block). Written before the rules that detect them.
 objects: [red, green, blue, orange, purple]
@@ -15,10 +16,11 @@ commands:
   - {command: "throw a punch", expect: skill}
   - {command: "walk like a zombie", expect: skill}
   - {command: "sprint forward", expect: skill}
-  - {command: "raise your shield", expect: skill}
-  - {command: "swing your sword", expect: skill}
-  - {command: "take a bow", expect: skill}
   - {command: "roll on the floor", expect: skill}
+  # --- a skill alone that no clip of the shipped dataset shows (it holds no shield, sword or bow)
+  - {command: "raise your shield", expect: unknown_skill}
+  - {command: "swing your sword", expect: unknown_skill}
+  - {command: "take a bow", expect: unknown_skill}
   # --- an object, but no task covers it
   - {command: "run away from the red block", expect: unsupported}
   - {command: "avoid the blue block", expect: unsupported}

@@ -5,5 +5,5 @@
 # strike policies do best.
 - {task: "turn to face the red block", skill: "walk forward", limit: 5}
 - {task: "go to the purple block", skill: "walk forward", limit: 8}
-- {task: "knock over the orange block", skill: "shield charge forward", limit: 10}
+- {task: "knock over the orange block", skill: "walk forward", limit: 10}
 - {task: "", skill: "throw a punch", limit: 4}

@@ -1,0 +1,58 @@
+# Skill commands a person might type for motions the shipped dataset holds, none of them one of
+# its captions: the skill check (`padl.control.skills`) should understand each. `clip`: the clip
+# the command means. Scene objects as in the other sets (no command here names one).
+objects: [red, green, blue, orange, purple]
+commands:
+  - {command: "flip backwards", clip: backflip, expect: skill}
+  - {command: "do a back somersault", clip: backflip, expect: skill}
+  - {command: "perform a backflip", clip: backflip, expect: skill}
+  - {command: "do a cartwheel sideways", clip: cartwheel, expect: skill}
+  - {command: "wheel over onto your hands", clip: cartwheel, expect: skill}
+  - {command: "crawl on the ground", clip: crawl, expect: skill}
+  - {command: "get down and crawl", clip: crawl, expect: skill}
+  - {command: "creep along on hands and knees", clip: crawl, expect: skill}
+  - {command: "dance for me", clip: dance_a, expect: skill}
+  - {command: "do a little dance", clip: dance_a, expect: skill}
+  - {command: "wave your arms and dance", clip: dance_a, expect: skill}
+  - {command: "dance wildly", clip: dance_b, expect: skill}
+  - {command: "bust a move", clip: dance_b, expect: skill}
+  - {command: "twirl while you dance", clip: dance_spin, expect: skill}
+  - {command: "do a pirouette", clip: dance_spin, expect: skill}
+  - {command: "stand up from lying on your stomach", clip: getup_facedown, expect: skill}
+  - {command: "get back on your feet", clip: getup_facedown, expect: skill}
+  - {command: "get up off the floor", clip: getup_faceup, expect: skill}
+  - {command: "rise up from lying on your back", clip: getup_faceup, expect: skill}
+  - {command: "jog ahead", clip: jog, expect: skill}
+  - {command: "go for a jog", clip: jog, expect: skill}
+  - {command: "trot forward at a steady pace", clip: jog, expect: skill}
+  - {command: "jump ahead", clip: jump, expect: skill}
+  - {command: "hop forward", clip: jump, expect: skill}
+  - {command: "do a long jump", clip: jump, expect: skill}
+  - {command: "kick with your right foot", clip: kick, expect: skill}
+  - {command: "deliver a front kick", clip: kick, expect: skill}
+  - {command: "throw a punch", clip: punch, expect: skill}
+  - {command: "punch straight ahead", clip: punch, expect: skill}
+  - {command: "jab with your right fist", clip: punch, expect: skill}
+  - {command: "do a forward roll", clip: roll, expect: skill}
+  - {command: "roll on the floor", clip: roll, expect: skill}
+  - {command: "tumble over and stand up again", clip: roll, expect: skill}
+  - {command: "sprint forward", clip: run, expect: skill}
+  - {command: "run as fast as you can", clip: run, expect: skill}
+  - {command: "dash ahead", clip: run, expect: skill}
+  - {command: "do a sideways flip", clip: sideflip, expect: skill}
+  - {command: "flip over to the side", clip: sideflip, expect: skill}
+  - {command: "spin around", clip: spin, expect: skill}
+  - {command: "turn around in place", clip: spin, expect: skill}
+  - {command: "rotate all the way around", clip: spin, expect: skill}
+  - {command: "do a roundhouse kick", clip: spinkick, expect: skill}
+  - {command: "spin and kick", clip: spinkick, expect: skill}
+  - {command: "sneak ahead quietly", clip: stealthy_walk, expect: skill}
+  - {command: "creep forward on your toes", clip: stealthy_walk, expect: skill}
+  - {command: "walk carefully without a sound", clip: stealthy_walk, expect: skill}
+  - {command: "walk ahead", clip: walk, expect: skill}
+  - {command: "take a walk", clip: walk, expect: skill}
+  - {command: "walk slowly forward", clip: walk, expect: skill}
+  - {command: "stroll forward casually", clip: walk, expect: skill}
+  - {command: "shuffle forward like the undead", clip: zombie_walk, expect: skill}
+  - {command: "lurch ahead like a zombie", clip: zombie_walk, expect: skill}
+  - {command: "stumble forward with your arms out", clip: zombie_walk, expect: skill}
