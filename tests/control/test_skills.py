@@ -25,12 +25,6 @@ DATA = Path(__file__).resolve().parents[2] / "padl" / "control" / "data"
 OBJECTS = ["red", "green", "blue", "orange", "purple"]
 
 
-@pytest.fixture(scope="module")
-def parser():
-    backend = make_backend("minilm")
-    return CommandParser(OBJECTS, backend, SkillVocabulary.from_dataset(None, backend.encoder))
-
-
 def _commands(name: str) -> list[dict]:
     return yaml.safe_load((DATA / name).read_text())["commands"]
 

@@ -6,17 +6,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from padl.control.parser import MIN_TASK_CONFIDENCE, CommandParser, ParserBackend, make_backend
-from padl.control.skills import SkillVocabulary
+from padl.control.parser import MIN_TASK_CONFIDENCE, CommandParser, ParserBackend
 
 DATA = Path(__file__).resolve().parents[2] / "padl" / "control" / "data"
 OBJECTS = ["red", "green", "blue", "orange", "purple"]
-
-
-@pytest.fixture(scope="module")
-def parser():
-    backend = make_backend("minilm")
-    return CommandParser(OBJECTS, backend, SkillVocabulary.from_dataset(None, backend.encoder))
 
 
 def test_a_skill_alone_is_a_skill_for_the_skill_policy(parser):
