@@ -92,6 +92,11 @@ def _rate(outcomes: list[bool]) -> float | None:
 
 
 @torch.no_grad()
+def round_seed(seed: int, round_index: int) -> int:
+    """The generator seed of an evaluation's round 1, 2, ... (round 0 plays the seed itself)."""
+    return (seed * 1_000_003 + round_index) % 2**63
+
+
 def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, conditions: EvalConditions | None = None,
                   embedding: Path | None = None, dataset: Path | None = None, threads: int = 0,
                   device: torch.device | str = "cpu", backend: str = "mujoco_cpu") -> dict:
@@ -123,11 +128,17 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, condition
         done_returns, done_lengths, falls, successes = [], [], [], []
         start_dist, closest_dist, approach_speed, sides = [], [], [], []
         obs = env.reset()
+        rounds = 0
         while len(done_returns) < episodes:
             # one round: every environment's next episode counts once, however long it runs
             # (counting episodes as they end would favour the short ones)
             want = min(n, episodes - len(done_returns))
             if done_returns:
+                # each round's starts and goals from the seed and the round alone: the episodes
+                # restarted within the round before drew from the same generator, as many as the
+                # policy fell or finished, so two policies would otherwise meet other goals
+                rounds += 1
+                env.generator.manual_seed(round_seed(seed, rounds))
                 obs = env.reset()
             returns, lengths = torch.zeros(n), torch.zeros(n)
             reached = torch.zeros(n, dtype=torch.bool)

@@ -424,12 +424,12 @@ def test_the_eval_env_overrides_the_goal_config_and_refuses_unknown_keys(tmp_pat
             EvalConditions(**bad)
 
 
-def _tiny_task_run(out, task, num_envs, samples):
+def _tiny_task_run(out, task, num_envs, samples, seed=0):
     """A few-iteration run of `task` written to `out`; -> the shipped embedding's clip latents."""
     from padl.rl.config import make_run_env
 
     latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
-    cfg = TrainConfig(task=task, num_envs=num_envs, samples=samples,
+    cfg = TrainConfig(task=task, num_envs=num_envs, samples=samples, seed=seed,
                       ppo=PPOConfig(horizon=8, epochs=1, minibatches=2), network=NetworkConfig(discriminator_hidden=(32,)))
     sim, env = make_run_env(cfg, MotionLibrary(load_dataset()), latents)
     with sim:
@@ -660,3 +660,29 @@ def test_eval_splits_success_by_the_targets_side_at_the_start(tmp_path, monkeypa
     assert {side: counted.count(side) for side in out["by_side"]} == {k: v["episodes"] for k, v in out["by_side"].items()}
     for v in out["by_side"].values():
         assert v["success_rate"] is None if v["episodes"] == 0 else 0.0 <= v["success_rate"] <= 1.0
+
+
+def test_every_round_of_an_evaluation_meets_the_same_goals_whatever_the_policy(tmp_path, monkeypatch):
+    """Two policies that fall at different times restart different numbers of episodes within a
+    round; the next round's starts and goals are still the same for both."""
+    from padl.rl.evaluate import evaluate_task
+
+    for seed in (1, 2):
+        _tiny_task_run(tmp_path / f"loc{seed}", "location", num_envs=4, samples=32, seed=seed)
+    real_reset, goals = TaskEnv.reset, {}
+
+    def reset(self):
+        obs = real_reset(self)
+        goals.setdefault(current, []).append(self.sim.get_state().object_pos[:, 0, :2].clone())
+        return obs
+
+    monkeypatch.setattr(TaskEnv, "reset", reset)
+    lengths = {}
+    for seed in (1, 2):
+        current = seed
+        out = evaluate_task(tmp_path / f"loc{seed}", episodes=40, seed=5)
+        lengths[seed] = out["mean_episode_s"]
+    assert len(goals[1]) == len(goals[2]) == 2  # two rounds: 32 episodes, then 8
+    assert lengths[1] != lengths[2]  # the policies differ
+    for a, b in zip(goals[1], goals[2]):
+        assert torch.equal(a, b)
