@@ -1,7 +1,7 @@
 train:
   task: skill
-  num_envs: 64
-  samples: 1000000
+  num_envs: 256
+  samples: 4000000
   seed: 0
   snapshot_samples: 2000000
   checkpoint_s: 300.0
@@ -12,10 +12,14 @@ train:
     run: 1.0
     stealthy_walk: 1.0
     zombie_walk: 1.0
+  variants:
+    mirror: 0.0
+    turn: 0.0
   ppo:
     horizon: 32
     epochs: 4
-    minibatches: 4
+    value_epochs: 0
+    minibatches: 16
     lr: 2.0e-05
     clip: 0.2
     gamma: 0.99
@@ -23,10 +27,13 @@ train:
     value_coef: 1.0
     grad_clip: 1.0
     update_threads: 0
+    fused_adam: false
   discriminator:
     lr: 0.0001
     w_d: 0.5
     w_gp: 5.0
+    epochs: 1
+    gp_fraction: 0.25
   reward:
     task_weight_init: 3.0
     task_weight_gain: 0.5
@@ -66,3 +73,11 @@ train:
     location_near_m: 2.0
     direction_block_m: 5.0
     facing_point_prob: 0.0
+  sim:
+    precision: auto
+    naconmax: 0
+    njmax: 0
+sources:
+  init: null
+  dataset: null
+  embedding: /work/main/padl/data/checkpoints/coverage/emb_raw
