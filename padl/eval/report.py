@@ -21,7 +21,8 @@ from padl.eval.rollout import CONTROL_STEPS
 from padl.eval.skills import skills_result
 
 TASKS = ("skill", "facing", "location", "strike")
-SKILLS = ("walk forward", "jog forward", "run forward", "shield charge forward")  # the last: a skill no clip shows, its latent taken as given
+# the last: a skill no clip shows, its latent taken as given
+SKILLS = ("walk forward", "jog forward", "run forward", "shield charge forward")
 # pairs of the built-in data: walk -> run changes speed, walk -> sneak changes height (stealthy_walk crouches)
 INTERPOLATIONS = (("walk forward", "sprint"), ("walk forward", "sneak forward"))
 COMMAND_SETS = ("command_eval.yaml", "command_heldout.yaml", "command_refuse.yaml", "command_plans.yaml")
