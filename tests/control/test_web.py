@@ -212,6 +212,7 @@ def test_the_camera_follows_the_character_and_the_target_is_outlined():
             # a fixed view: the camera stays put and the character leaves it
             viewer.follow_box.value = False
             camera = next(iter(viewer.server.get_clients().values())).camera
+            time.sleep(1.0)  # the page reports its camera back with a delay: the last move followed lands first
             look = tuple(camera.look_at)
             where = viewer.sim.get_state().root_pos[0, :2].clone()
             steps = viewer.steps
