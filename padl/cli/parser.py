@@ -30,6 +30,16 @@ class _Help(argparse.HelpFormatter):
         return f"{text} (default: {default})"
 
 
+def _caption_rollout_args(p: argparse.ArgumentParser, dataset_help: str, features_help: str) -> None:
+    """The flags of a skill policy rolled out once per caption (eval coverage, eval skills)."""
+    p.add_argument("--episodes-per-caption", type=_whole(1, 64), default=1,
+                   help="trajectories per caption: the mean action, then sampled actions (default 1)")
+    p.add_argument("--dataset", help=dataset_help)
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the sampled actions (default 0)")
+    p.add_argument("--control-steps", type=_whole(1, 3000), default=300, help="steps per trajectory (default 300: 10 s)")
+    p.add_argument("--features", choices=["pose", "discriminator"], default="pose", help=features_help)
+
+
 def _whole(low: int, high: int):
     """An argparse type: a whole number in [low, high] (bounded, so no flag can ask for unbounded memory)."""
 
@@ -280,13 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
     cov.add_argument("--embeddings", nargs="+", metavar="EMB",
                      help="with --compare: each policy's skill space, in order ('-' = the shipped one)")
     cov.add_argument("--labels", nargs="+", metavar="NAME", help="with --compare: the legend's names (default: folder names)")
-    cov.add_argument("--episodes-per-caption", type=_whole(1, 64), default=1,
-                     help="trajectories per caption: the mean action, then sampled actions (default 1)")
-    cov.add_argument("--dataset", help="dataset folder (default: the built-in dataset)")
-    cov.add_argument("--seed", type=_seed, default=0, help="seed of the sampled actions (default 0)")
-    cov.add_argument("--control-steps", type=_whole(1, 3000), default=300, help="steps per trajectory (default 300: 10 s)")
-    cov.add_argument("--features", choices=["pose", "discriminator"], default="pose",
-                     help="pose: mean per-point position error in m, eps in [0, 0.4]; discriminator: the normalised "
+    _caption_rollout_args(cov, "dataset folder (default: the built-in dataset)",
+                          "pose: mean per-point position error in m, eps in [0, 0.4]; discriminator: the normalised "
                           "140 features the discriminator sees, eps in [0, 3] (default pose)")
     cov.add_argument("--plot", help="write the curve(s) to this .png")
     cov.set_defaults(func=c._cmd_eval_coverage)
@@ -297,13 +302,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sk.add_argument("--checkpoint", required=True,
                     help="a skill-policy run or export (e.g. padl/data/checkpoints/policies/skill)")
-    sk.add_argument("--episodes-per-caption", type=_whole(1, 64), default=1,
-                    help="trajectories per caption: the mean action, then sampled actions (default 1)")
-    sk.add_argument("--dataset", help="dataset folder with the skill space's clips (default: the built-in dataset)")
-    sk.add_argument("--seed", type=_seed, default=0, help="seed of the sampled actions (default 0)")
-    sk.add_argument("--control-steps", type=_whole(1, 3000), default=300, help="steps per trajectory (default 300: 10 s)")
-    sk.add_argument("--features", choices=["pose", "discriminator"], default="pose",
-                    help="the coverage's feature space, as in eval coverage (default pose)")
+    _caption_rollout_args(sk, "dataset folder with the skill space's clips (default: the built-in dataset)",
+                          "the coverage's feature space, as in eval coverage (default pose)")
     sk.add_argument("--plot", help="write the confusion heat map to this .png")
     sk.set_defaults(func=c._cmd_eval_skills)
 

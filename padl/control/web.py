@@ -103,7 +103,6 @@ class WebViewer:
         self.steps = 0
         self.busy_s = 0.0  # time spent simulating, driving and updating the scene (for benchmarks)
         self.status = "Type a task command (e.g. *knock over the blue block*) and a skill command."
-        self.reading = ""  # the status line's first part: the commands as read
         self.notes: list[str] = []  # commands not understood since the last reading, with what was kept
         self.outcome: str | None = None  # "done" or "fell" for the command running, once it happened
         self.outcome_s: float | None = None
