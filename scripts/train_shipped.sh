@@ -2,30 +2,57 @@
 # Rebuild every shipped policy from nothing, stage by stage, in the order they were made:
 # the skill trunk (from scratch), the skill policy, then location, strike and facing.
 #
-#   scripts/train_shipped.sh [RUNS_DIR]        (default runs/shipped)
+#   scripts/train_shipped.sh [RUNS_DIR [STAGE ...]]     (default runs/shipped, every stage)
 #
+# Named stages run alone, in the order given (e.g. `scripts/train_shipped.sh runs/shipped
+# strike_c1`: one campaign stage).
 # Each stage is one `padl train` run warm-started (--init) from the stage before it, with the
 # recipe and sample count that made it: the last stage of each policy is its recipe in
 # padl/recipes/, the earlier ones that recipe with the settings they differed in. The slim
 # exports land in RUNS_DIR/policies/{skill,location,strike,facing}; compare them with the
 # shipped ones by `padl eval task` (docs/evaluation.md). A stage already finished is skipped;
-# one interrupted is resumed. About 100M samples in all: ~10 hours on a 2-core CPU. The recipe
+# one interrupted (a killed process, a restarted machine) resumes from its last checkpoint. A
+# stage that has not started and whose init run is gone starts from the committed policy of its
+# own task instead (padl/data/checkpoints/policies/TASK, a slim export: its value network and
+# discriminator start fresh while the policy waits ppo.policy_warmup_samples), saying so in one
+# line. About 100M samples in all: ~10 hours on a 2-core CPU. The recipe
 # stages run the recipes' current update (256 environments; docs/scale.md, "The learning tax");
 # the shipped policies were made with the earlier one (docs/training.md, "The shipped chain").
 set -euo pipefail
 RUNS=${1:-runs/shipped}
+shift $(( $# > 0 ? 1 : 0 ))
+ONLY=("$@")
 PADL=${PADL:-padl}
+COMMITTED=${COMMITTED:-padl/data/checkpoints/policies}
+WARMUP=500000  # samples the policy waits for a fresh value network and discriminator
 mkdir -p "$RUNS"
 
 LOCO='clip_weights={"*": 0.05, walk: 1.0, jog: 1.0, run: 1.0, stealthy_walk: 1.0, zombie_walk: 1.0}'
 RUN_W='clip_weights={"*": 0.05, jog: 1.0, run: 1.0, zombie_walk: 0.5, walk: 0.3, stealthy_walk: 0.3}'
 
-stage() {  # stage NAME INIT SAMPLES padl-train-args...
+task_of() {  # the task a stage's padl-train args name (--recipe or --task)
+  while [ $# -gt 1 ]; do
+    case $1 in --recipe|--task) echo "$2"; return;; esac
+    shift
+  done
+}
+
+stage() {  # stage NAME INIT SAMPLES padl-train-args...   (INIT: a stage, or - for none)
   local name=$1 init=$2 samples=$3; shift 3
   local out=$RUNS/$name
+  if [ ${#ONLY[@]} -gt 0 ] && [[ ! " ${ONLY[*]} " == *" $name "* ]]; then return; fi
   if [ -f "$out/.done" ]; then echo "== $name: done"; return; fi
   local from=()
-  [ "$init" != "-" ] && from=(--init "$RUNS/$init")
+  if [ "$init" != "-" ]; then
+    if [ -f "$RUNS/$init/model.pt" ]; then
+      from=(--init "$RUNS/$init")
+    else
+      local task
+      task=$(task_of "$@")
+      echo "== $name: $RUNS/$init is gone; starting from the committed $task policy ($COMMITTED/$task)"
+      from=(--init "$COMMITTED/$task" --set ppo.policy_warmup_samples=$WARMUP)
+    fi
+  fi
   if [ -f "$out/model.pt" ]; then
     echo "== $name: resuming"
     $PADL train --out "$out" --resume --samples "$samples"
@@ -76,6 +103,14 @@ stage facing_first location_near 2500000 --recipe facing --set env.rsi_prob=0.9 
   --set tracking.anneal_samples=16000000 --set ppo.lr=5e-5 --set snapshot_samples=0
 stage facing facing_first 1500000 --recipe facing
 
-for task in skill location strike facing; do
-  $PADL export "$RUNS/$task" --out "$RUNS/policies/$task" --json
-done
+# --- the retraining campaign: each task policy trained on from the one above (from the committed
+# one where that run is gone); docs/results.md, "The retraining campaign", says which replaced it
+stage strike_c1 strike 8000000 --recipe strike --set ppo.policy_warmup_samples=$WARMUP --set snapshot_samples=1000000
+stage location_c1 location 8000000 --recipe location --set ppo.policy_warmup_samples=$WARMUP \
+  --set goal.block_angle_deg=180 --set goal.block_angle_curriculum_samples=0 --set snapshot_samples=1000000
+
+if [ ${#ONLY[@]} -eq 0 ]; then
+  for task in skill location strike facing; do
+    $PADL export "$RUNS/$task" --out "$RUNS/policies/$task" --json
+  done
+fi

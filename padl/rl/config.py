@@ -32,12 +32,18 @@ class PPOConfig:
     grad_clip: float = 1.0  # global gradient-norm clip of the policy and value networks
     update_threads: int = 0  # torch threads of the update phase (0: one per core); rollouts use 1
     fused_adam: bool = False  # Adam's fused implementation (one kernel over all parameters) for every optimiser
+    # the run's first samples in which the policy stays as it is while the value network and the
+    # discriminator learn: a warm start from a slim export (fresh value and discriminator) keeps
+    # its policy until they have caught up with it
+    policy_warmup_samples: int = 0
 
     def __post_init__(self):
         if self.epochs < 1 or self.minibatches < 1 or self.horizon < 1:
             raise PadlError("ppo.epochs, ppo.minibatches and ppo.horizon must be >= 1")
         if not 0 <= self.value_epochs <= self.epochs:
             raise PadlError(f"ppo.value_epochs must be 0 (all) to ppo.epochs ({self.epochs}), got {self.value_epochs}")
+        if self.policy_warmup_samples < 0:
+            raise PadlError(f"ppo.policy_warmup_samples must be >= 0, got {self.policy_warmup_samples}")
 
 
 @dataclass

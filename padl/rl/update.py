@@ -1,6 +1,8 @@
 """One update on a collected batch: `epochs` passes of PPO over shuffled minibatches (the value
 network in the first `value_epochs` of them), the joint discriminator on the same minibatches in
-the first `discriminator.epochs`, then the adaptive task weight."""
+the first `discriminator.epochs`, then the adaptive task weight. Within the run's first
+`ppo.policy_warmup_samples` the policy does not move: only the value network and the
+discriminator learn."""
 
 from __future__ import annotations
 
@@ -24,14 +26,20 @@ def update(t: Trainer, batch: dict[str, Tensor]) -> dict[str, float]:
     n = batch["obs"].shape[0]
     adv = (batch["adv"] - batch["adv"].mean()) / (batch["adv"].std() + 1e-8)
     value_epochs, disc_epochs = p.value_epochs or p.epochs, t.cfg.discriminator.epochs or p.epochs
+    with_policy = t.samples > p.policy_warmup_samples  # this batch's samples are counted already
     sums = {"policy_loss": 0.0, "value_loss": 0.0, "disc_loss": 0.0}
     counts = dict.fromkeys(sums, 0)
     for epoch in range(p.epochs):
         for idx in torch.randperm(n).chunk(p.minibatches):
-            with t.times.timing("update_ppo"):
-                pl, vl = policy_value_step(t, batch, idx, adv, with_value=epoch < value_epochs)
-            sums["policy_loss"] += pl.item()
-            counts["policy_loss"] += 1
+            if with_policy or epoch < value_epochs:
+                with t.times.timing("update_ppo"):
+                    pl, vl = policy_value_step(t, batch, idx, adv, with_value=epoch < value_epochs,
+                                               with_policy=with_policy)
+                if pl is not None:
+                    sums["policy_loss"] += pl.item()
+                    counts["policy_loss"] += 1
+            else:
+                vl = None
             if vl is not None:
                 sums["value_loss"] += vl.item()
                 counts["value_loss"] += 1
@@ -46,19 +54,22 @@ def update(t: Trainer, batch: dict[str, Tensor]) -> dict[str, float]:
 
 
 def policy_value_step(t: Trainer, batch: dict[str, Tensor], idx: Tensor, adv: Tensor,
-                      with_value: bool = True) -> tuple[Tensor, Tensor | None]:
-    """One Adam step of the policy and (`with_value`) value networks on minibatch `idx`: clipped
-    surrogate + value_coef x value loss, gradients clipped to grad_clip. Without the value, its
-    parameters get no gradient and Adam leaves them (and their moments) as they are.
-    -> (policy loss, value loss or None)."""
+                      with_value: bool = True, with_policy: bool = True) -> tuple[Tensor | None, Tensor | None]:
+    """One Adam step of the policy (`with_policy`) and value (`with_value`, at least one of the
+    two) networks on minibatch `idx`: clipped surrogate + value_coef x value loss, gradients
+    clipped to grad_clip. A network left out gets no gradient, and Adam leaves it (and its
+    moments) as it is. -> (policy loss or None, value loss or None)."""
     p = t.cfg.ppo
     obs = batch["obs"][idx]
-    logp = t.policy.log_prob(obs, batch["actions"][idx])
-    pl = ppo_policy_loss(logp, batch["logp"][idx], adv[idx], p.clip)
-    vl = value_loss(t.value(obs), batch["ret"][idx]) if with_value else None
+    pl = vl = None
+    if with_policy:
+        logp = t.policy.log_prob(obs, batch["actions"][idx])
+        pl = ppo_policy_loss(logp, batch["logp"][idx], adv[idx], p.clip)
+    if with_value:
+        vl = value_loss(t.value(obs), batch["ret"][idx])
     t.optimizer.zero_grad(set_to_none=True)
-    (pl if vl is None else pl + p.value_coef * vl).backward()
-    params = list(t.policy.parameters()) + (list(t.value.parameters()) if with_value else [])
+    (vl * p.value_coef if pl is None else pl if vl is None else pl + p.value_coef * vl).backward()
+    params = (list(t.policy.parameters()) if with_policy else []) + (list(t.value.parameters()) if with_value else [])
     if t.ranks.active:
         average_gradients(params, t.ranks.world_size)
     torch.nn.utils.clip_grad_norm_(params, p.grad_clip)

@@ -46,6 +46,26 @@ def test_the_value_and_the_discriminator_train_in_the_first_passes_only():
     assert all(torch.isfinite(torch.tensor(v)) for v in stats.values())
 
 
+def test_in_the_policy_warmup_only_the_value_and_the_discriminator_learn():
+    cfg = _cfg()
+    cfg.ppo.policy_warmup_samples = 40  # one rollout is 4 envs x 8 steps = 32 samples
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        t = Trainer(_env(sim), cfg)
+        policy_before = [p.detach().clone() for p in t.policy.parameters()]
+        value_before = [p.detach().clone() for p in t.value.parameters()]
+        stats = t.update(t.rollout())  # samples 32: within the warmup
+        assert all(torch.equal(a, b) for a, b in zip(policy_before, t.policy.parameters()))
+        assert any(not torch.equal(a, b) for a, b in zip(value_before, t.value.parameters()))
+        assert _adam_steps(t.optimizer, list(t.policy.mean.parameters())) == set()
+        assert _adam_steps(t.optimizer, list(t.value.parameters())) == {2}  # its own first pass
+        assert _adam_steps(t.disc_optimizer, list(t.disc.parameters())) == {4}
+        assert stats["policy_loss"] == 0.0 and stats["value_loss"] > 0
+        t.update(t.rollout())  # samples 64: past it, the policy's 6 steps
+        assert _adam_steps(t.optimizer, list(t.policy.mean.parameters())) == {6}
+        assert _adam_steps(t.optimizer, list(t.value.parameters())) == {4}
+    assert any(not torch.equal(a, b) for a, b in zip(policy_before, t.policy.parameters()))
+
+
 def test_a_run_with_the_schedule_resumes_bit_for_bit(tmp_path):
     def run(name, samples, resume=False):
         torch.manual_seed(5)
@@ -82,6 +102,7 @@ def test_the_gradient_penalty_on_a_share_of_the_rows_is_their_mean_squared_gradi
 
 @pytest.mark.parametrize("override, words", [
     ("ppo.value_epochs=5", "ppo.value_epochs"), ("ppo.epochs=0", "ppo.epochs"),
+    ("ppo.policy_warmup_samples=-1", "ppo.policy_warmup_samples"),
     ("discriminator.epochs=9", "cannot exceed"), ("discriminator.gp_fraction=0", "gp_fraction"),
     ("discriminator.gp_fraction=1.5", "gp_fraction"), ("discriminator.epochs=-1", "discriminator.epochs"),
 ])
