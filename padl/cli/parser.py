@@ -356,7 +356,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--skill-command", help='e.g. "shield charge forward" (default with a task: walk forward)')
     pl.add_argument("--script", help="YAML list of commands {at, task, skill, blend, limit} (docs/control.md)")
     pl.add_argument("--seconds", type=_positive_float, help="simulated seconds (default 10, or as long as the script can run)")
-    pl.add_argument("--seed", type=_seed, default=0, help="seed of the blocks' placement (default 0)")
+    pl.add_argument("--seed", type=_seed, default=0, help="seed of the blocks' placement (default 0); with --scene, "
+                    "of the character's start: 0 as the file says, any other moved up to 0.3 m and turned up to 20 degrees")
     pl.add_argument("--out", help="video file (.mp4 or .gif; default: no video, only the JSON summary)")
     pl.add_argument("--parser", default="minilm", help="command parser backend (default minilm)")
     pl.add_argument("--no-captions", action="store_true", help="do not draw the commands on the video")

@@ -24,7 +24,7 @@ from padl.character.rotations import axis_angle_to_quat
 from padl.config import read_yaml
 from padl.control.controller import CONTROL_TASKS, Controller, task_towards
 from padl.control.parser import CommandParser, check_command, make_backend, plan_clauses
-from padl.control.scene_file import Scene, ring_scene
+from padl.control.scene_file import Scene, ring_scene, seeded_scene
 from padl.control.skills import SkillVocabulary
 from padl.env.humanoid_env import compute_fallen, non_foot_mask
 from padl.errors import PadlError
@@ -280,7 +280,8 @@ def play(out: Path | None, seconds: float | None, seed: int = 0, task_command: s
     while it ran. `seconds`: how long the command ran, or until it succeeded. A script ends once
     its last command succeeded or ran its `limit` (or at `seconds`, default: as long as the script
     can run); commands given alone run for `seconds` (default 10). `scene`: a scene file's
-    blocks and start (default: the ring, turned by an angle drawn from `seed`)."""
+    blocks and start, the start moved by `seed` unless it is 0 (`seeded_scene`; default: the
+    ring, turned by an angle drawn from `seed`)."""
     # a compound task command ("go to the red block, then knock over the blue one") is a plan:
     # one step per clause, each until it succeeds or DEFAULT_LIMIT_S passes
     steps = len(plan_clauses(task_command)) if script is None and task_command else 1
@@ -302,6 +303,8 @@ def play(out: Path | None, seconds: float | None, seed: int = 0, task_command: s
     if progress:
         print("play: loading the policies, the parser and the skill embedding", file=sys.stderr, flush=True)
     torch.manual_seed(seed)
+    if scene is not None:
+        scene = seeded_scene(scene, seed)
     controller = make_controller(policies_dir, parser, embedding, ring_angle(seed), device, backend, scene, routing)
     sim = controller.sim
     if script is None:  # the plan's clauses, their pronouns resolved by the parser

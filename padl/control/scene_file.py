@@ -20,6 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
+from torch import Tensor
 
 from padl.config import read_yaml
 from padl.errors import PadlError
@@ -52,6 +54,30 @@ def shipped_scenes() -> dict[str, Path]:
 
     folder = Path(str(resources.files("padl.data") / "scenes"))
     return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
+
+
+START_JITTER_M = 0.3  # m: how far a seed moves the character's start on the floor (at most, each axis)
+START_JITTER_DEG = 20.0  # degrees: how far it turns it (at most)
+
+
+def perturbed_starts(scene: Scene, episodes: int, seed: int, jitter_m: float = START_JITTER_M,
+                     jitter_deg: float = START_JITTER_DEG) -> tuple[Tensor, Tensor]:
+    """(episodes, 2) start positions and (episodes,) headings (radians) around the scene's start,
+    each moved by up to `jitter_m` along x and y and turned by up to `jitter_deg`, drawn from `seed`."""
+    gen = torch.Generator().manual_seed(seed)
+    shift = 2 * torch.rand(episodes, 2, generator=gen, dtype=torch.float64) - 1
+    turn = 2 * torch.rand(episodes, generator=gen, dtype=torch.float64) - 1
+    xy = torch.tensor(scene.start_xy, dtype=torch.float64) + jitter_m * shift
+    return xy, math.radians(scene.heading_deg) + math.radians(jitter_deg) * turn
+
+
+def seeded_scene(scene: Scene, seed: int) -> Scene:
+    """The scene `padl play --scene FILE --seed S` plays: seed 0 the file as written, any other
+    the character's start moved and turned by `perturbed_starts`'s draw for that seed."""
+    if seed == 0:
+        return scene
+    xy, heading = perturbed_starts(scene, 1, seed)
+    return Scene(scene.blocks, (float(xy[0, 0]), float(xy[0, 1])), math.degrees(float(heading[0])))
 
 
 def ring_scene(start_angle: float = 0.0) -> Scene:

@@ -10,29 +10,18 @@ All episodes run side by side, one simulated character each.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import torch
-from torch import Tensor
 
 from padl.control.controller import Controller
 from padl.control.parser import CommandParser
-from padl.control.scene_file import Scene
+from padl.control.scene_file import Scene, perturbed_starts
 from padl.rl.policy import load_policy
 from padl.sim import SceneConfig, SimConfig, make_simulator
 
 MOVED_M = 0.02
 TILTED_DEG = 3.0
-
-
-def perturbed_starts(scene: Scene, episodes: int, seed: int, jitter_m: float, jitter_deg: float) -> tuple[Tensor, Tensor]:
-    """(episodes, 2) start positions and (episodes,) headings (radians) around the scene's start."""
-    gen = torch.Generator().manual_seed(seed)
-    shift = 2 * torch.rand(episodes, 2, generator=gen, dtype=torch.float64) - 1
-    turn = 2 * torch.rand(episodes, generator=gen, dtype=torch.float64) - 1
-    xy = torch.tensor(scene.start_xy, dtype=torch.float64) + jitter_m * shift
-    return xy, math.radians(scene.heading_deg) + math.radians(jitter_deg) * turn
 
 
 def evaluate_routing(scene: Scene, target: str, policies_dir: Path, routing: bool, episodes: int = 16, seed: int = 0,

@@ -85,3 +85,22 @@ def test_play_on_a_scene_takes_its_objects_from_the_file(tmp_path, policies_dir)
     other = play(None, 0.5, task_command="walk to the purple block", policies_dir=policies_dir, scene=scene,
                  progress=False)
     assert other["commands"][0]["object"] in ("red", "teal")
+
+
+def test_a_seed_moves_and_turns_the_scene_start_within_its_bounds():
+    from padl.control.scene_file import START_JITTER_DEG, START_JITTER_M, seeded_scene
+
+    scene = parse_scene(GOOD)
+    assert seeded_scene(scene, 0) is scene  # seed 0: the file as written
+    starts = {}
+    for seed in range(1, 11):
+        moved = seeded_scene(scene, seed)
+        assert moved.blocks == scene.blocks
+        dx, dy = moved.start_xy[0] - 0.5, moved.start_xy[1] + 0.5
+        turn = moved.heading_deg - 90
+        assert max(abs(dx), abs(dy)) <= START_JITTER_M and abs(turn) <= START_JITTER_DEG
+        assert seeded_scene(scene, seed) == moved  # the same seed, the same start
+        starts[seed] = (round(dx, 6), round(dy, 6), round(turn, 6))
+    assert len(set(starts.values())) == 10
+    # the draws spread over the bounds rather than sitting near the middle
+    assert max(abs(s[2]) for s in starts.values()) > START_JITTER_DEG / 2
