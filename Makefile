@@ -23,7 +23,8 @@ $(STAMP): pyproject.toml constraints.txt scripts/setup-system.sh
 	touch $(STAMP)
 
 demo: setup
-	$(BIN)/padl play --script padl/control/data/demo.yaml --seed 0 --out outputs/demo.mp4 --json
+	$(BIN)/padl play --script padl/control/data/demo.yaml --scene padl/data/scenes/demo.yaml --seed 0 \
+	  --out outputs/demo.mp4 --json
 
 test: setup
 	$(BIN)/ruff check padl tests benchmarks scripts

@@ -104,3 +104,14 @@ def test_a_seed_moves_and_turns_the_scene_start_within_its_bounds():
     assert len(set(starts.values())) == 10
     # the draws spread over the bounds rather than sitting near the middle
     assert max(abs(s[2]) for s in starts.values()) > START_JITTER_DEG / 2
+
+
+def test_the_shipped_scenes_load_and_the_mirrored_demo_is_the_demo_reflected():
+    from padl.control.scene_file import shipped_scenes
+
+    scenes = {name: load_scene(path) for name, path in shipped_scenes().items()}
+    assert {"halfway", "crossing", "demo", "demo_mirrored"} <= set(scenes)
+    demo, mirrored = scenes["demo"], scenes["demo_mirrored"]
+    reflected = {b.label: (b.position[0], -b.position[1]) for b in demo.blocks}
+    assert {b.label: tuple(b.position) for b in mirrored.blocks} == reflected
+    assert mirrored.start_xy == (demo.start_xy[0], -demo.start_xy[1]) and mirrored.heading_deg == -demo.heading_deg
