@@ -12,10 +12,11 @@
 # exports land in RUNS_DIR/policies/{skill,location,strike,facing}; compare them with the
 # shipped ones by `padl eval task` (docs/evaluation.md). A stage already finished is skipped;
 # one interrupted (a killed process, a restarted machine) resumes from its last checkpoint. A
-# stage that has not started and whose init run is gone starts from the committed policy of its
-# own task instead (padl/data/checkpoints/policies/TASK, a slim export: its value network and
-# discriminator start fresh while the policy waits ppo.policy_warmup_samples), saying so in one
-# line. About 100M samples in all: ~10 hours on a 2-core CPU. The recipe
+# stage that has not started and whose init run is gone starts from a committed policy instead
+# (padl/data/checkpoints/policies/TASK, a slim export: its value network and discriminator start
+# fresh while the policy waits ppo.policy_warmup_samples), saying so in one line: the one the
+# init stage became where it is a shipped policy's last stage (skill, location, strike, facing),
+# else the one of the stage's own task. About 100M samples in all: ~10 hours on a 2-core CPU. The recipe
 # stages run the recipes' current update (256 environments; docs/scale.md, "The learning tax");
 # the shipped policies were made with the earlier one (docs/training.md, "The shipped chain").
 set -euo pipefail
@@ -48,7 +49,7 @@ stage() {  # stage NAME INIT SAMPLES padl-train-args...   (INIT: a stage, or - f
       from=(--init "$RUNS/$init")
     else
       local task
-      task=$(task_of "$@")
+      case $init in skill|location|strike|facing) task=$init;; *) task=$(task_of "$@");; esac
       echo "== $name: $RUNS/$init is gone; starting from the committed $task policy ($COMMITTED/$task)"
       from=(--init "$COMMITTED/$task" --set ppo.policy_warmup_samples=$WARMUP)
     fi
@@ -108,6 +109,8 @@ stage facing facing_first 1500000 --recipe facing
 stage strike_c1 strike 8000000 --recipe strike --set ppo.policy_warmup_samples=$WARMUP --set snapshot_samples=1000000
 stage location_c1 location 8000000 --recipe location --set ppo.policy_warmup_samples=$WARMUP \
   --set goal.block_angle_deg=180 --set goal.block_angle_curriculum_samples=0 --set snapshot_samples=1000000
+# facing from the location policy that runs (the shipped facing descends from a walk-only one)
+stage facing_c1 location 4000000 --recipe facing --set ppo.policy_warmup_samples=$WARMUP --set snapshot_samples=1000000
 
 if [ ${#ONLY[@]} -eq 0 ]; then
   for task in skill location strike facing; do

@@ -51,6 +51,25 @@ def test_a_stage_whose_init_is_gone_starts_from_the_committed_policy(padl, tmp_p
     assert not (runs / "policies").exists()  # named stages alone: no exports
 
 
+def test_a_stage_from_another_task_falls_back_to_the_policy_its_init_became(padl, tmp_path):
+    runs = tmp_path / "runs"
+    done, calls = padl(runs, "facing_c1")
+    assert done.returncode == 0, done.stderr
+    facing = calls[0].split()
+    assert facing[facing.index("--init") + 1] == "padl/data/checkpoints/policies/location"
+    assert facing[facing.index("--recipe") + 1] == "facing"
+    # the stage that made the shipped location policy, its init (stage skill_run) gone: its own task's
+    done, calls = padl(runs, "location")
+    location = calls[0].split()
+    assert location[location.index("--init") + 1] == "padl/data/checkpoints/policies/location"
+    # once that stage has run, a later stage from it takes the run, not the committed policy
+    (runs / "facing_c1" / ".done").unlink()
+    (runs / "facing_c1" / "model.pt").unlink()
+    done, calls = padl(runs, "facing_c1")
+    facing = calls[0].split()
+    assert facing[facing.index("--init") + 1] == f"{runs}/location" and "is gone" not in done.stdout
+
+
 def test_an_init_run_that_exists_is_used_and_finished_stages_are_skipped(padl, tmp_path):
     runs = tmp_path / "runs"
     (runs / "location").mkdir(parents=True)
