@@ -43,6 +43,18 @@ stage() {  # stage NAME INIT SAMPLES padl-train-args...   (INIT: a stage, or - f
   local out=$RUNS/$name
   if [ ${#ONLY[@]} -gt 0 ] && [[ ! " ${ONLY[*]} " == *" $name "* ]]; then return; fi
   if [ -f "$out/.done" ]; then echo "== $name: done"; return; fi
+  if [ -f "$out/model.pt" ]; then
+    local have
+    have=$( { sed -n 's/^ *"samples": *\([0-9]*\).*/\1/p' "$out/metrics.json" 2>/dev/null || true; } | head -1)
+    if [ -n "$have" ] && [ "$have" -ge "$samples" ]; then
+      echo "== $name: finished ($have samples)"
+    else
+      echo "== $name: resuming"
+      $PADL train --out "$out" --resume --samples "$samples"
+    fi
+    touch "$out/.done"
+    return
+  fi
   local from=()
   if [ "$init" != "-" ]; then
     if [ -f "$RUNS/$init/model.pt" ]; then
@@ -54,13 +66,8 @@ stage() {  # stage NAME INIT SAMPLES padl-train-args...   (INIT: a stage, or - f
       from=(--init "$COMMITTED/$task" --set ppo.policy_warmup_samples=$WARMUP)
     fi
   fi
-  if [ -f "$out/model.pt" ]; then
-    echo "== $name: resuming"
-    $PADL train --out "$out" --resume --samples "$samples"
-  else
-    echo "== $name: training ($samples samples)"
-    $PADL train --out "$out" --samples "$samples" "${from[@]}" "$@"
-  fi
+  echo "== $name: training ($samples samples)"
+  $PADL train --out "$out" --samples "$samples" "${from[@]}" "$@"
   touch "$out/.done"
 }
 

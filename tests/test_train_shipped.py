@@ -93,3 +93,14 @@ def test_an_interrupted_stage_resumes_and_a_stopped_one_is_not_marked_done(padl,
     assert not (runs / "strike_c1" / ".done").exists()
     done, _ = padl(runs, "strike_c1")
     assert done.returncode == 0 and (runs / "strike_c1" / ".done").exists()
+
+
+def test_a_stage_that_reached_its_samples_unmarked_is_marked_done_without_training(padl, tmp_path):
+    runs = tmp_path / "runs"
+    (runs / "location_c1").mkdir(parents=True)
+    (runs / "location_c1" / "model.pt").touch()
+    (runs / "location_c1" / "metrics.json").write_text('{\n  "samples": 8003584,\n  "wall_s": 1772.6\n}\n')
+    done, calls = padl(runs, "location_c1")
+    assert done.returncode == 0 and calls == []
+    assert "== location_c1: finished (8003584 samples)" in done.stdout and "is gone" not in done.stdout
+    assert (runs / "location_c1" / ".done").exists()
