@@ -19,6 +19,15 @@
 # else the one of the stage's own task. About 100M samples in all: ~10 hours on a 2-core CPU. The recipe
 # stages run the recipes' current update (256 environments; docs/scale.md, "The learning tax");
 # the shipped policies were made with the earlier one (docs/training.md, "The shipped chain").
+#
+# What made the shipped policies, every stage on the 2-core x86-64 development CPU (cpu preset,
+# 2,300-4,200 samples/s): the last stage of each, skill 12.0M samples in 3213 s, location 3.5M in
+# 1153 s, strike 2.75M in 832 s, facing 1.5M in 356 s; on the way, location_steer 3.3M in 1226 s,
+# location_near 2.5M in 921 s, strike_first 2.0M in 675 s, strike_standing 1.25M in 423 s,
+# facing_first 2.5M in 678 s (the trunk's wall times were not kept). The campaign stages below ran
+# on the same machine from the committed policies and replaced none of them (docs/results.md, "The
+# retraining campaign"): strike_c1 6.06M samples in 2502 s (stopped), location_c1 8.0M in 1773 s,
+# facing_c1 FACING_C1.
 set -euo pipefail
 RUNS=${1:-runs/shipped}
 shift $(( $# > 0 ? 1 : 0 ))
@@ -121,6 +130,6 @@ stage facing_c1 location 4000000 --recipe facing --set ppo.policy_warmup_samples
 
 if [ ${#ONLY[@]} -eq 0 ]; then
   for task in skill location strike facing; do
-    $PADL export "$RUNS/$task" --out "$RUNS/policies/$task" --json
+    $PADL export "$RUNS/$task" --out "$RUNS/policies/$task" --with-critics --json  # a later campaign goes on from them
   done
 fi

@@ -271,8 +271,8 @@ def _cmd_export(args: argparse.Namespace) -> None:
     out = Path(args.out)
     if (out / "model.pt").exists():
         raise PadlError(f"{out} already holds a checkpoint")
-    export_policy(Path(args.run), out)
-    _emit({"run": str(Path(args.run).resolve()), "out": str(out.resolve()),
+    export_policy(Path(args.run), out, critics=args.with_critics)
+    _emit({"run": str(Path(args.run).resolve()), "out": str(out.resolve()), "critics": args.with_critics,
            "bytes": sum(f.stat().st_size for f in out.iterdir() if f.is_file())}, args.json)
 
 

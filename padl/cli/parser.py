@@ -238,6 +238,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ex.add_argument("run", metavar="RUN_DIR", help="a run, snapshot or average")
     ex.add_argument("--out", required=True, help="checkpoint folder to write (must not hold one)")
+    ex.add_argument("--with-critics", action="store_true",
+                    help="also keep the value network and the discriminator (about 1.2 MB), so that "
+                         "`padl train --init` goes on with them instead of starting them fresh")
     ex.set_defaults(func=c._cmd_export)
 
     av = sub.add_parser(

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import torch
 
 from padl.env.tasks.tasks import TASKS
+from padl.errors import PadlError
 
 if TYPE_CHECKING:
     from padl.rl.trainer import Trainer
@@ -66,7 +67,12 @@ def warm_start(t: Trainer, tensors: dict, source_task: str | None = None) -> Non
             buf[char + d] = src_norm[key][char + src_d] / (scale if key == "mean" else scale ** 2)
     t.obs_norm.count.copy_(src_norm["count"])
     if "discriminator" in tensors:
-        t.disc.load_state_dict(tensors["discriminator"])
+        try:
+            t.disc.load_state_dict(tensors["discriminator"])
+        except RuntimeError as err:  # another network.discriminator_hidden
+            shapes = {k: tuple(v.shape) for k, v in tensors["discriminator"].items() if k.endswith("weight")}
+            raise PadlError(f"cannot warm-start the discriminator: the source's layers are {shapes}; "
+                            "set network.discriminator_hidden to match") from err
         t.disc_norm.load_state_dict(tensors["disc_norm"])
 
 

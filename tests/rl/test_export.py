@@ -61,3 +61,29 @@ def test_a_slim_export_warm_starts_a_new_run(policies_dir, tmp_path, capsys):
     first = tensors["policy"]["mean.0.weight"]
     src = full.policy.state_dict()["mean.0.weight"]
     assert first.shape == src.shape and (first - src).abs().max() < 0.05
+
+
+def test_an_export_with_its_critics_warm_starts_them_too(policies_dir, tmp_path, capsys):
+    from padl.cli import main
+
+    assert main(["export", str(policies_dir / "strike"), "--out", str(tmp_path / "full"), "--with-critics", "--json"]) == 0
+    _, kept, _ = read_checkpoint(tmp_path / "full")
+    assert set(kept) == {"policy", "obs_norm", "value", "discriminator", "disc_norm"}
+    _, source, _ = read_checkpoint(policies_dir / "strike")
+    capsys.readouterr()
+    base = ["train", "--task", "strike", "--samples", "8", "--num-envs", "2", "--set", "ppo.horizon=4",
+            "--init", str(tmp_path / "full"), "--json"]
+    # a discriminator of another size cannot take the source's: one line, no run
+    assert main([*base, "--out", str(tmp_path / "a")]) != 0
+    assert "set network.discriminator_hidden to match" in capsys.readouterr().err
+    assert not (tmp_path / "a" / "model.pt").exists()
+    assert main([*base, "--out", str(tmp_path / "b"), "--set", "network.discriminator_hidden=[16]"]) == 0
+    assert "start fresh" not in capsys.readouterr().err
+    _, tensors, _ = read_checkpoint(tmp_path / "b")
+    for net in ("value", "discriminator"):  # carried over, then moved by one small update
+        for key, value in source[net].items():
+            assert (tensors[net][key] - value).abs().max() < 0.05, (net, key)
+    # nothing to keep them from: a slim export refused, nothing written
+    export_policy(policies_dir / "strike", tmp_path / "slim")
+    assert main(["export", str(tmp_path / "slim"), "--out", str(tmp_path / "again"), "--with-critics"]) != 0
+    assert "padl: error:" in capsys.readouterr().err and not (tmp_path / "again").exists()
