@@ -27,7 +27,8 @@
 # facing_first 2.5M in 678 s (the trunk's wall times were not kept). The campaign stages below ran
 # on the same machine from the committed policies and replaced none of them (docs/results.md, "The
 # retraining campaign"): strike_c1 6.06M samples in 2502 s (stopped), location_c1 8.0M in 1773 s,
-# facing_c1 FACING_C1.
+# facing_c1 4.0M in 1056 s (its 3.0M snapshot passed the rule; not shipped: it walks toward a
+# block it is told to face).
 set -euo pipefail
 RUNS=${1:-runs/shipped}
 shift $(( $# > 0 ? 1 : 0 ))
