@@ -91,12 +91,12 @@ def _rate(outcomes: list[bool]) -> float | None:
     return round(sum(outcomes) / len(outcomes), 4) if outcomes else None
 
 
-@torch.no_grad()
 def round_seed(seed: int, round_index: int) -> int:
     """The generator seed of an evaluation's round 1, 2, ... (round 0 plays the seed itself)."""
     return (seed * 1_000_003 + round_index) % 2**63
 
 
+@torch.no_grad()
 def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, conditions: EvalConditions | None = None,
                   embedding: Path | None = None, dataset: Path | None = None, threads: int = 0,
                   device: torch.device | str = "cpu", backend: str = "mujoco_cpu") -> dict:
