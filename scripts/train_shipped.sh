@@ -4,7 +4,7 @@
 #
 #   scripts/train_shipped.sh [RUNS_DIR [STAGE ...]]     (default runs/shipped, every stage)
 #
-# Named stages run alone, in the order given (e.g. `scripts/train_shipped.sh runs/shipped
+# Named stages run alone, in the script's order (e.g. `scripts/train_shipped.sh runs/shipped
 # strike_c1`: one campaign stage).
 # Each stage is one `padl train` run warm-started (--init) from the stage before it, with the
 # recipe and sample count that made it: the last stage of each policy is its recipe in
@@ -123,11 +123,11 @@ stage facing facing_first 1500000 --recipe facing
 
 # --- the retraining campaign: each task policy trained on from the one above (from the committed
 # one where that run is gone); docs/results.md, "The retraining campaign", says which replaced it
-stage strike_c1 strike 8000000 --recipe strike --set ppo.policy_warmup_samples=$WARMUP --set snapshot_samples=1000000
-stage location_c1 location 8000000 --recipe location --set ppo.policy_warmup_samples=$WARMUP \
+stage strike_c1 strike 8000000 --recipe strike --set snapshot_samples=1000000
+stage location_c1 location 8000000 --recipe location \
   --set goal.block_angle_deg=180 --set goal.block_angle_curriculum_samples=0 --set snapshot_samples=1000000
 # facing from the location policy that runs (the shipped facing descends from a walk-only one)
-stage facing_c1 location 4000000 --recipe facing --set ppo.policy_warmup_samples=$WARMUP --set snapshot_samples=1000000
+stage facing_c1 location 4000000 --recipe facing --set snapshot_samples=1000000
 
 if [ ${#ONLY[@]} -eq 0 ]; then
   for task in skill location strike facing; do

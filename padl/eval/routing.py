@@ -16,7 +16,7 @@ import torch
 
 from padl.control.controller import Controller
 from padl.control.parser import CommandParser
-from padl.control.scene_file import Scene, perturbed_starts
+from padl.control.scene_file import START_JITTER_DEG, START_JITTER_M, Scene, perturbed_starts
 from padl.rl.policy import load_policy
 from padl.sim import SceneConfig, SimConfig, make_simulator
 
@@ -25,8 +25,8 @@ TILTED_DEG = 3.0
 
 
 def evaluate_routing(scene: Scene, target: str, policies_dir: Path, routing: bool, episodes: int = 16, seed: int = 0,
-                     seconds: float = 10.0, skill: str = "walk forward", jitter_m: float = 0.3,
-                     jitter_deg: float = 20.0, embedding: Path | None = None) -> dict:
+                     seconds: float = 10.0, skill: str = "walk forward", jitter_m: float = START_JITTER_M,
+                     jitter_deg: float = START_JITTER_DEG, embedding: Path | None = None) -> dict:
     """-> {"episodes", "success", "touched", "routing"}: counts over the episodes (touched: at any time)."""
     from padl.character.layout import QPOS_SIZE
     from padl.control.parser import make_backend

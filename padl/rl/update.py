@@ -30,16 +30,15 @@ def update(t: Trainer, batch: dict[str, Tensor]) -> dict[str, float]:
     sums = {"policy_loss": 0.0, "value_loss": 0.0, "disc_loss": 0.0}
     counts = dict.fromkeys(sums, 0)
     for epoch in range(p.epochs):
+        with_value = epoch < value_epochs
         for idx in torch.randperm(n).chunk(p.minibatches):
-            if with_policy or epoch < value_epochs:
+            pl = vl = None
+            if with_policy or with_value:
                 with t.times.timing("update_ppo"):
-                    pl, vl = policy_value_step(t, batch, idx, adv, with_value=epoch < value_epochs,
-                                               with_policy=with_policy)
-                if pl is not None:
-                    sums["policy_loss"] += pl.item()
-                    counts["policy_loss"] += 1
-            else:
-                vl = None
+                    pl, vl = policy_value_step(t, batch, idx, adv, with_value=with_value, with_policy=with_policy)
+            if pl is not None:
+                sums["policy_loss"] += pl.item()
+                counts["policy_loss"] += 1
             if vl is not None:
                 sums["value_loss"] += vl.item()
                 counts["value_loss"] += 1
@@ -61,15 +60,18 @@ def policy_value_step(t: Trainer, batch: dict[str, Tensor], idx: Tensor, adv: Te
     moments) as it is. -> (policy loss or None, value loss or None)."""
     p = t.cfg.ppo
     obs = batch["obs"][idx]
-    pl = vl = None
+    pl = vl = loss = None
+    params = []
     if with_policy:
         logp = t.policy.log_prob(obs, batch["actions"][idx])
-        pl = ppo_policy_loss(logp, batch["logp"][idx], adv[idx], p.clip)
+        pl = loss = ppo_policy_loss(logp, batch["logp"][idx], adv[idx], p.clip)
+        params += t.policy.parameters()
     if with_value:
         vl = value_loss(t.value(obs), batch["ret"][idx])
+        loss = p.value_coef * vl if loss is None else loss + p.value_coef * vl
+        params += t.value.parameters()
     t.optimizer.zero_grad(set_to_none=True)
-    (vl * p.value_coef if pl is None else pl if vl is None else pl + p.value_coef * vl).backward()
-    params = (list(t.policy.parameters()) if with_policy else []) + (list(t.value.parameters()) if with_value else [])
+    loss.backward()
     if t.ranks.active:
         average_gradients(params, t.ranks.world_size)
     torch.nn.utils.clip_grad_norm_(params, p.grad_clip)
