@@ -30,6 +30,10 @@ class NetworkConfig:
     # bfloat16 products in the value and discriminator networks: None = where the CPU multiplies
     # bfloat16 in hardware (AMX, AVX-512 BF16), false = float32 (the paper)
     bf16: bool | None = None
+    # bfloat16 products in the policy's hidden layers, in the rollout and in the update alike (so
+    # PPO's ratio compares like with like); None = where the CPU multiplies bfloat16 in hardware,
+    # false = float32 (docs/scale.md, "The learning tax")
+    bf16_policy: bool | None = False
 
     def __post_init__(self):
         if self.preset not in PRESETS:
@@ -67,16 +71,17 @@ def initial_log_std(cfg: NetworkConfig, action_dim: int) -> Tensor:
 class GaussianPolicy(nn.Module):
     """pi(a | s, g, z): a diagonal Gaussian whose mean comes from an MLP."""
 
-    def __init__(self, obs_dim: int, action_dim: int, cfg: NetworkConfig):
+    def __init__(self, obs_dim: int, action_dim: int, cfg: NetworkConfig, bf16: bool = False):
         super().__init__()
         self.mean = mlp(obs_dim, cfg.hidden, action_dim)
+        self.bf16 = bf16  # hidden layers in bfloat16 (padl.rl.precision); the mean's output layer float32
         nn.init.uniform_(self.mean[-1].weight, -0.01, 0.01)  # start near the default pose
         nn.init.zeros_(self.mean[-1].bias)
         self.log_std = nn.Parameter(initial_log_std(cfg, action_dim), requires_grad=cfg.learn_std)
 
     def distribution(self, obs: Tensor) -> torch.distributions.Normal:
         # no argument validation: ~50 us per call, and NaN actions are refused by the simulator anyway
-        return torch.distributions.Normal(self.mean(obs), self.log_std.exp().expand(obs.shape[0], -1),
+        return torch.distributions.Normal(mixed_forward(self.mean, obs, self.bf16), self.log_std.exp().expand(obs.shape[0], -1),
                                           validate_args=False)
 
     def log_prob(self, obs: Tensor, actions: Tensor) -> Tensor:

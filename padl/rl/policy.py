@@ -60,7 +60,8 @@ def load_policy(checkpoint: Path, device: torch.device | str = "cpu") -> LoadedP
     cfg = train_config_from_saved(config["train"], f"{checkpoint}/config.yaml")
     try:
         obs_dim = tensors["obs_norm"]["mean"].numel()
-        policy = GaussianPolicy(obs_dim, tensors["policy"]["log_std"].numel(), cfg.network)
+        policy = GaussianPolicy(obs_dim, tensors["policy"]["log_std"].numel(), cfg.network,
+                                bf16=resolve_bf16(cfg.network.bf16_policy, device))
         policy.load_state_dict(tensors["policy"])
         norm = RunningNormalizer(obs_dim)
         norm.load_state_dict(tensors["obs_norm"])

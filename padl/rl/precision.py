@@ -1,12 +1,14 @@
-"""Mixed precision for the networks whose outputs tolerate it (discriminator, value).
+"""Mixed precision for the networks whose outputs tolerate it (discriminator, value; the policy on request).
 
 CPUs with AMX tiles (Intel Sapphire Rapids and later) run bfloat16 matrix products
 ~6x faster than float32 (docs/training.md, "bfloat16"); the update's discriminator
 passes, gradient penalty included, are where the training step spends most of its
 arithmetic. Parameters, optimiser state and every loss stay float32 (autocast casts
-the weights per product); the policy always stays float32, because PPO's importance
-ratio exp(log pi - log pi_old) over 31 action dimensions magnifies bfloat16's ~3
-significant digits (measured: 0.04 nat mean, 0.29 max error against float32).
+the weights per product). The policy is float32 unless `network.bf16_policy` says otherwise:
+bfloat16 moves its log-probabilities by up to ~0.3 nat against float32 (31 action dimensions
+at a small std), which PPO's importance ratio exp(log pi - log pi_old) would magnify if the
+rollout and the update differed; with the switch both run the same bfloat16 products, and
+their log-probabilities agree exactly whatever the batch (tests/rl/test_networks.py).
 """
 
 from __future__ import annotations

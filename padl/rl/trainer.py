@@ -41,7 +41,7 @@ class Trainer:
         obs, act, lat = env.obs_size, env.action_size, env.latent_dim
         self.obs_norm = RunningNormalizer(obs)
         self.disc_norm = RunningNormalizer(env.char_obs_size)
-        self.policy = GaussianPolicy(obs, act, cfg.network)
+        self.policy = GaussianPolicy(obs, act, cfg.network, bf16=resolve_bf16(cfg.network.bf16_policy, self.device))
         self.bf16 = resolve_bf16(cfg.network.bf16, self.device)
         self.value = ValueNet(obs, cfg.network, bf16=self.bf16)
         self.disc = JointDiscriminator(env.char_obs_size, lat, cfg.network.disc_hidden, bf16=self.bf16)

@@ -15,6 +15,7 @@ from padl.rl.policy import load_policy
 from padl.sim import SceneConfig, SimConfig, make_simulator
 
 HALFWAY = parse_scene({"blocks": [{"name": "red", "pos": [4.0, 0.0]}, {"name": "blue", "pos": [2.0, 0.0]}]})
+HALFWAY_FAR = parse_scene({"blocks": [{"name": "red", "pos": [8.0, 0.0]}, {"name": "blue", "pos": [4.0, 0.0]}]})
 
 
 def test_a_block_near_the_path_blocks_it_and_one_aside_behind_or_beyond_does_not():
@@ -93,3 +94,15 @@ def test_routing_passes_a_block_in_the_way_that_the_straight_path_walks_into():
     assert straight["touched"] >= 12  # walking straight, nearly every character hits the blue block
     assert routed["touched"] <= straight["touched"] - 4
     assert routed["success"] >= straight["success"]
+
+
+def test_routing_arrives_at_a_far_target_past_a_block_halfway_in_12_of_16_episodes():
+    """8 m to the target, the block at 4 m (padl/data/scenes/halfway_far.yaml): room for the shipped
+    location policy to turn back after the detour, which it lacks at 4 m (docs/control.md, Routing)."""
+    from padl.control.play import default_policies_dir
+    from padl.eval.routing import evaluate_routing
+
+    routed = evaluate_routing(HALFWAY_FAR, "red", default_policies_dir(), routing=True, seconds=10.0, seed=0)
+    straight = evaluate_routing(HALFWAY_FAR, "red", default_policies_dir(), routing=False, seconds=10.0, seed=0)
+    assert routed["success"] >= 12 and routed["touched"] <= 1
+    assert straight["success"] <= routed["success"] - 3

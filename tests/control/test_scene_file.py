@@ -110,7 +110,7 @@ def test_the_shipped_scenes_load_and_the_mirrored_demo_is_the_demo_reflected():
     from padl.control.scene_file import shipped_scenes
 
     scenes = {name: load_scene(path) for name, path in shipped_scenes().items()}
-    assert {"halfway", "crossing", "demo", "demo_mirrored"} <= set(scenes)
+    assert {"halfway", "halfway_far", "crossing", "demo", "demo_mirrored"} <= set(scenes)
     demo, mirrored = scenes["demo"], scenes["demo_mirrored"]
     reflected = {b.label: (b.position[0], -b.position[1]) for b in demo.blocks}
     assert {b.label: tuple(b.position) for b in mirrored.blocks} == reflected

@@ -122,3 +122,66 @@ def test_a_saved_config_of_another_format_is_refused_in_one_line():
     with pytest.raises(PadlError, match=r"RUN/config.yaml: train.ppo: unknown key\(s\) disc_lr"):
         train_config_from_saved(saved, "RUN/config.yaml")
     assert train_config_from_saved(config_to_dict(TrainConfig())).network.bf16 is None
+
+
+def test_a_bf16_policy_scores_its_actions_alike_in_rollout_and_update_batches():
+    """The rollout samples and scores actions in steps of all environments on one thread; the update
+    re-scores them in shuffled minibatches on every core: with the policy in bfloat16 both must give
+    the same log-probabilities, so PPO's first ratio is exactly 1, while they do differ from float32."""
+    torch.manual_seed(0)
+    cfg = NetworkConfig(hidden_layers=(128, 128), log_std_lower_body=-3.5)
+    p32 = GaussianPolicy(60, 31, cfg)
+    for m in p32.mean:  # a policy past its start: outputs of the size of the actions
+        if isinstance(m, torch.nn.Linear):
+            torch.nn.init.normal_(m.weight, std=m.in_features ** -0.5)
+    p16 = GaussianPolicy(60, 31, cfg, bf16=True)
+    p16.load_state_dict(p32.state_dict())
+    obs = torch.randn(1024, 60)
+    with torch.no_grad():
+        torch.set_num_threads(1)
+        steps = [p16.distribution(obs[i:i + 128]) for i in range(0, 1024, 128)]
+        actions = torch.cat([d.sample() for d in steps])
+        rollout = torch.cat([d.log_prob(actions[i * 128:(i + 1) * 128]).sum(-1) for i, d in enumerate(steps)])
+        torch.set_num_threads(2)
+        update, order = torch.empty(1024), torch.randperm(1024)
+        for idx in order.split(256):
+            update[idx] = p16.log_prob(obs[idx], actions[idx])
+        float32 = p32.log_prob(obs, actions)
+    assert torch.equal(update, rollout)
+    assert (float32 - rollout).abs().max() > 1e-3  # bfloat16 products did run
+    with torch.no_grad():
+        mean16, mean32 = p16.distribution(obs).mean, p32.distribution(obs).mean
+    assert (mean16 - mean32).abs().max() < 0.02 * mean32.std()
+    loss16, loss32 = p16.log_prob(obs, actions).mean(), p32.log_prob(obs, actions).mean()
+    g16 = torch.autograd.grad(loss16, list(p16.mean.parameters()))
+    g32 = torch.autograd.grad(loss32, list(p32.mean.parameters()))
+    for a, b in zip(g32, g16):  # the update's gradients point the same way (the log-probability's
+        # 1/std^2 magnifies bfloat16's error in the mean: a tenth of the lower body's std here)
+        assert torch.nn.functional.cosine_similarity(a.flatten(), b.flatten(), dim=0) > 0.9
+
+
+def test_the_policy_precision_follows_the_config_in_training_and_in_a_loaded_checkpoint(tmp_path):
+    from padl.checkpoint import read_checkpoint
+    from padl.config import config_to_dict
+    from padl.rl.config import TrainConfig, train_config_from_saved
+
+    assert NetworkConfig().bf16_policy is False  # float32 unless a recipe asks
+    saved = config_to_dict(TrainConfig(network=NetworkConfig(bf16_policy=True)))
+    assert train_config_from_saved(saved).network.bf16_policy is True
+    from padl.embedding.space import default_checkpoint_dir
+    from padl.env.task_env import EnvConfig, TaskEnv
+    from padl.motion.dataset import load_dataset
+    from padl.motion.library import MotionLibrary
+    from padl.rl.config import PPOConfig
+    from padl.rl.policy import load_policy
+    from padl.rl.trainer import train
+    from padl.sim import SimConfig, make_simulator
+
+    latents = read_checkpoint(default_checkpoint_dir())[1]["clip_latents"]
+    cfg = TrainConfig(num_envs=4, samples=64, ppo=PPOConfig(horizon=8, epochs=1, minibatches=2),
+                      network=NetworkConfig(discriminator_hidden=(32,), bf16_policy=True))
+    with make_simulator(SimConfig(num_envs=4)) as sim:
+        env = TaskEnv(sim, MotionLibrary(load_dataset()), latents, EnvConfig(), torch.Generator().manual_seed(0))
+        metrics = train(env, cfg, tmp_path / "run", progress=False)
+    assert metrics["samples"] == 64
+    assert load_policy(tmp_path / "run").policy.bf16 is True
