@@ -5,7 +5,7 @@
 #   scripts/train_shipped.sh [RUNS_DIR [STAGE ...]]     (default runs/shipped, every stage)
 #
 # Named stages run alone, in the script's order (e.g. `scripts/train_shipped.sh runs/shipped
-# strike_c1`: one campaign stage).
+# strike_c1`: one campaign stage). An init may be a snapshot of a stage (STAGE/snapshots/SAMPLES).
 # Each stage is one `padl train` run warm-started (--init) from the stage before it, with the
 # recipe and sample count that made it: the last stage of each policy is its recipe in
 # padl/recipes/, the earlier ones that recipe with the settings they differed in. The slim
@@ -128,6 +128,18 @@ stage location_c1 location 8000000 --recipe location \
   --set goal.block_angle_deg=180 --set goal.block_angle_curriculum_samples=0 --set snapshot_samples=1000000
 # facing from the location policy that runs (the shipped facing descends from a walk-only one)
 stage facing_c1 location 4000000 --recipe facing --set snapshot_samples=1000000
+# the second round: from the first round's best snapshots (full checkpoints: value network and
+# discriminator go on), the tracking weight going on from where it had fallen to
+stage facing_c2 facing_c1/snapshots/003006464 2500000 --recipe facing --set snapshot_samples=500000 \
+  --set goal.facing_point_prob=0.5
+stage location_c2 location_c1/snapshots/007004160 2500000 --recipe location --set snapshot_samples=500000 \
+  --set ppo.lr=2e-5 --set clip_weights.run=2.0 --set goal.block_angle_deg=180 --set tracking.weight=0.281 \
+  --set tracking.anneal_samples=9000000
+stage strike_c2 strike_c1/snapshots/004005888 2500000 --recipe strike --set snapshot_samples=500000 \
+  --set clip_weights.walk=2.0 --set tracking.weight=0.186 --set tracking.anneal_samples=6000000
+stage location_c3 location_c2/snapshots/001007616 1500000 --recipe location --set snapshot_samples=250000 \
+  --set ppo.lr=1e-5 --set clip_weights.run=2.0 --set clip_weights.walk=2.0 --set goal.block_angle_deg=180 \
+  --set tracking.weight=0.25 --set tracking.anneal_samples=8000000
 
 if [ ${#ONLY[@]} -eq 0 ]; then
   for task in skill location strike facing; do

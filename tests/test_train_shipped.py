@@ -104,3 +104,21 @@ def test_a_stage_that_reached_its_samples_unmarked_is_marked_done_without_traini
     assert done.returncode == 0 and calls == []
     assert "== location_c1: finished (8003584 samples)" in done.stdout and "is gone" not in done.stdout
     assert (runs / "location_c1" / ".done").exists()
+
+
+def test_a_stage_from_a_snapshot_takes_it_and_falls_back_to_its_tasks_committed_policy(padl, tmp_path):
+    runs = tmp_path / "runs"
+    done, calls = padl(runs, "location_c2")  # location_c1's snapshot is not there
+    args = calls[0].split()
+    assert f"{runs}/location_c1/snapshots/007004160 is gone" in done.stdout
+    assert args[args.index("--init") + 1] == "padl/data/checkpoints/policies/location"
+    assert "ppo.policy_warmup_samples=500000" in args
+    snap = runs / "location_c1" / "snapshots" / "007004160"
+    snap.mkdir(parents=True)
+    (snap / "model.pt").touch()
+    (runs / "location_c2" / ".done").unlink()
+    (runs / "location_c2" / "model.pt").unlink()
+    done, calls = padl(runs, "location_c2")
+    args = calls[0].split()
+    assert args[args.index("--init") + 1] == str(snap) and "is gone" not in done.stdout
+    assert "policy_warmup" not in calls[0] and "tracking.weight=0.281" in args
