@@ -4,7 +4,8 @@
 # Init: the strike policy before it (scripts/train_shipped.sh, stage strike_rsi50).
 #   padl train --recipe strike --init RUNS/strike_rsi50 --out RUNS/strike
 # The update (256 environments, 16 minibatches, the discriminator in 1 of the 4 passes with the
-# penalty on a quarter of the real rows) is the faster one of docs/scale.md, "The learning tax";
+# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it) is the faster
+# one of docs/scale.md, "The learning tax";
 # the shipped policy was trained at 64 environments with every pass for the discriminator.
 task: strike
 samples: 3000000
@@ -20,6 +21,7 @@ discriminator:
   gp_fraction: 0.25
 network:
   log_std_lower_body: -3.5
+  bf16_policy: null
 env:
   rsi_prob: 0.5
 reward:
