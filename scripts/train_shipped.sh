@@ -29,6 +29,10 @@
 # retraining campaign"): strike_c1 6.06M samples in 2502 s (stopped), location_c1 8.0M in 1773 s,
 # facing_c1 4.0M in 1056 s (its 3.0M snapshot passed the rule; not shipped: it walks toward a
 # block it is told to face).
+# The second round, from the first round's snapshots, on the same machine: facing_c2 2.5M in
+# 475 s, location_c2 2.5M in 382 s, strike_c2 2.5M in 629 s, location_c3 1.5M in 349 s and
+# strike_c3 1.0M in 679 s (the policy in bfloat16 from strike_c3 on), whose 0.5M snapshot (232 s)
+# is the shipped strike policy; the final export takes it from there.
 set -euo pipefail
 RUNS=${1:-runs/shipped}
 shift $(( $# > 0 ? 1 : 0 ))
@@ -140,9 +144,13 @@ stage strike_c2 strike_c1/snapshots/004005888 2500000 --recipe strike --set snap
 stage location_c3 location_c2/snapshots/001007616 1500000 --recipe location --set snapshot_samples=250000 \
   --set ppo.lr=1e-5 --set clip_weights.run=2.0 --set clip_weights.walk=2.0 --set goal.block_angle_deg=180 \
   --set tracking.weight=0.25 --set tracking.anneal_samples=8000000
+stage strike_c3 strike_c2/snapshots/002007040 1000000 --recipe strike --set snapshot_samples=250000 \
+  --set ppo.lr=1e-5 --set clip_weights.walk=2.0 --set tracking.weight=0.124 --set tracking.anneal_samples=4000000
 
 if [ ${#ONLY[@]} -eq 0 ]; then
+  # where each shipped policy comes from: its last stage, or the snapshot of a campaign stage
+  declare -A SHIPPED=([skill]=skill [location]=location [strike]=strike_c3/snapshots/000507904 [facing]=facing)
   for task in skill location strike facing; do
-    $PADL export "$RUNS/$task" --out "$RUNS/policies/$task" --with-critics --json  # a later campaign goes on from them
+    $PADL export "$RUNS/${SHIPPED[$task]}" --out "$RUNS/policies/$task" --with-critics --json  # a later campaign goes on from them
   done
 fi

@@ -122,3 +122,14 @@ def test_a_stage_from_a_snapshot_takes_it_and_falls_back_to_its_tasks_committed_
     args = calls[0].split()
     assert args[args.index("--init") + 1] == str(snap) and "is gone" not in done.stdout
     assert "policy_warmup" not in calls[0] and "tracking.weight=0.281" in args
+
+
+def test_a_full_run_exports_each_shipped_policy_from_where_it_came(padl, tmp_path):
+    runs = tmp_path / "runs"
+    done, calls = padl(runs)
+    assert done.returncode == 0, done.stderr
+    exports = [c.split() for c in calls if c.startswith("export ")]
+    sources = {e[e.index("--out") + 1].rsplit("/", 1)[1]: e[1] for e in exports}
+    assert sources == {"skill": f"{runs}/skill", "location": f"{runs}/location",
+                       "strike": f"{runs}/strike_c3/snapshots/000507904", "facing": f"{runs}/facing"}
+    assert all("--with-critics" in e for e in exports)

@@ -210,7 +210,7 @@ def test_shipped_task_policies_load_slim_and_drive_the_controller():
         assert (root / task / "model.pt").stat().st_size < 1e6
         _, tensors, metrics = read_checkpoint(root / task)
         assert set(tensors) == {"policy", "obs_norm"}  # slim: padl.rl.export
-        assert metrics["recipe"] == task and metrics["samples"] > 1_000_000
+        assert metrics["recipe"] == task and metrics["chain_samples"] > 1_000_000 and metrics["samples"] > 100_000
     import gc
 
     controller = make_controller()  # the shipped policies are the default

@@ -1,12 +1,13 @@
 train:
   task: strike
-  num_envs: 64
-  samples: 3000000
+  num_envs: 256
+  samples: 1000000
   seed: 0
   snapshot_samples: 250000
+  checkpoint_s: 300.0
   clip_weights:
     '*': 0.05
-    walk: 1.0
+    walk: 2.0
     jog: 1.0
     run: 1.0
     kick: 0.6
@@ -14,41 +15,48 @@ train:
     spinkick: 0.3
     stealthy_walk: 0.3
     zombie_walk: 0.3
+  variants:
+    mirror: 0.0
+    turn: 0.0
   ppo:
     horizon: 32
     epochs: 4
-    minibatches: 4
-    lr: 2.0e-05
+    value_epochs: 0
+    minibatches: 16
+    lr: 1.0e-05
     clip: 0.2
     gamma: 0.99
     lam: 0.95
     value_coef: 1.0
     grad_clip: 1.0
     update_threads: 0
+    fused_adam: false
+    policy_warmup_samples: 0
   discriminator:
     lr: 0.0001
     w_d: 0.5
     w_gp: 5.0
+    epochs: 1
+    gp_fraction: 0.25
   reward:
     task_weight_init: 3.0
     task_weight_gain: 0.5
     alive_bonus: 0.05
   tracking:
-    weight: 0.31
-    anneal_samples: 10000000
+    weight: 0.124
+    anneal_samples: 4000000
     scale: 0.5
     root_vel_weight: 0.7
     root_vel_scale: 2.0
   network:
     preset: cpu
-    discriminator_hidden:
-    - 256
-    - 256
+    hidden_layers: null
+    discriminator_hidden: null
     log_std: -2.9
     log_std_lower_body: -3.5
     learn_std: false
-    hidden_layers: null
     bf16: null
+    bf16_policy: null
   env:
     episode_s: 10.0
     rsi_prob: 0.5
@@ -70,3 +78,11 @@ train:
     location_near_m: 2.0
     direction_block_m: 5.0
     facing_point_prob: 0.0
+  sim:
+    precision: auto
+    naconmax: 0
+    njmax: 0
+sources:
+  init: /work/runs/c45/strike_c2/snapshots/002007040
+  dataset: null
+  embedding: null
