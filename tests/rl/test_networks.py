@@ -137,15 +137,17 @@ def test_a_bf16_policy_scores_its_actions_alike_in_rollout_and_update_batches():
     p16 = GaussianPolicy(60, 31, cfg, bf16=True)
     p16.load_state_dict(p32.state_dict())
     obs = torch.randn(1024, 60)
+    from padl.rl.threads import torch_threads
+
     with torch.no_grad():
-        torch.set_num_threads(1)
-        steps = [p16.distribution(obs[i:i + 128]) for i in range(0, 1024, 128)]
-        actions = torch.cat([d.sample() for d in steps])
-        rollout = torch.cat([d.log_prob(actions[i * 128:(i + 1) * 128]).sum(-1) for i, d in enumerate(steps)])
-        torch.set_num_threads(2)
+        with torch_threads(1):  # as the rollout runs
+            steps = [p16.distribution(obs[i:i + 128]) for i in range(0, 1024, 128)]
+            actions = torch.cat([d.sample() for d in steps])
+            rollout = torch.cat([d.log_prob(actions[i * 128:(i + 1) * 128]).sum(-1) for i, d in enumerate(steps)])
         update, order = torch.empty(1024), torch.randperm(1024)
-        for idx in order.split(256):
-            update[idx] = p16.log_prob(obs[idx], actions[idx])
+        with torch_threads(2):  # every core, as the update runs
+            for idx in order.split(256):
+                update[idx] = p16.log_prob(obs[idx], actions[idx])
         float32 = p32.log_prob(obs, actions)
     assert torch.equal(update, rollout)
     assert (float32 - rollout).abs().max() > 1e-3  # bfloat16 products did run
