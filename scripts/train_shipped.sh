@@ -146,11 +146,23 @@ stage location_c3 location_c2/snapshots/001007616 1500000 --recipe location --se
   --set tracking.weight=0.25 --set tracking.anneal_samples=8000000
 stage strike_c3 strike_c2/snapshots/002007040 1000000 --recipe strike --set snapshot_samples=250000 \
   --set ppo.lr=1e-5 --set clip_weights.walk=2.0 --set tracking.weight=0.124 --set tracking.anneal_samples=4000000
+# the third round: the shipped strike's jog, from the snapshot it was exported from
+stage strike_c4 strike_c3/snapshots/000507904 2000000 --recipe strike --set snapshot_samples=250000 \
+  --set ppo.lr=1e-5 --set clip_weights.walk=2.0 --set clip_weights.jog=3.0 --set tracking.weight=0.109 \
+  --set tracking.anneal_samples=3500000
+# location paid to come within 1 m (its success) instead of 2 m, from location_c2's best snapshot;
+# its snapshots act through the mirror on the left as the shipped location policy does
+stage location_c4 location_c2/snapshots/001007616 1500000 --recipe location --set snapshot_samples=250000 \
+  --set ppo.lr=2e-5 --set clip_weights.run=2.0 --set goal.block_angle_deg=180 --set goal.location_near_m=1.0 \
+  --set tracking.weight=0.25 --set tracking.anneal_samples=8000000 --set mirror.side=left
 
 if [ ${#ONLY[@]} -eq 0 ]; then
   # where each shipped policy comes from: its last stage, or the snapshot of a campaign stage
   declare -A SHIPPED=([skill]=skill [location]=location [strike]=strike_c3/snapshots/000507904 [facing]=facing)
+  # the side each acts through the character's mirror on (docs/control.md, "Acting through the mirror")
+  declare -A MIRROR=([skill]=off [location]=left [strike]=off [facing]=off)
   for task in skill location strike facing; do
-    $PADL export "$RUNS/${SHIPPED[$task]}" --out "$RUNS/policies/$task" --with-critics --json  # a later campaign goes on from them
+    $PADL export "$RUNS/${SHIPPED[$task]}" --out "$RUNS/policies/$task" --with-critics --mirror "${MIRROR[$task]}" \
+      --json  # a later campaign goes on from them
   done
 fi

@@ -133,3 +133,5 @@ def test_a_full_run_exports_each_shipped_policy_from_where_it_came(padl, tmp_pat
     assert sources == {"skill": f"{runs}/skill", "location": f"{runs}/location",
                        "strike": f"{runs}/strike_c3/snapshots/000507904", "facing": f"{runs}/facing"}
     assert all("--with-critics" in e for e in exports)
+    mirrors = {e[e.index("--out") + 1].rsplit("/", 1)[1]: e[e.index("--mirror") + 1] for e in exports}
+    assert mirrors == {"skill": "off", "location": "left", "strike": "off", "facing": "off"}

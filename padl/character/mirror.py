@@ -88,3 +88,29 @@ def mirror_qvel(qvel):
     if qvel.shape[-1] != QPOS_SIZE - 1:
         raise ValueError(f"qvel must have {QPOS_SIZE - 1} columns, got {qvel.shape[-1]}")
     return _mirror(qvel, np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0]), 6)
+
+
+def mirror_hinges(x):
+    """(..., 31) per-hinge values (angles, rates, or the policy's actions, which are laid out
+    like the hinges) -> those of the mirrored motion: each hinge takes its counterpart's value,
+    roll and yaw negated. An action mirrors like a hinge angle because the action mapping is
+    symmetric: a 3-DoF joint's exponential map v reflects to (-vx, vy, -vz) at the same scale
+    (its counterpart's ranges are mirrored), a 1-DoF joint (pitch) keeps its value."""
+    src, sign = hinge_mirror_map()
+    return x[..., _like(x, src)] * _like(x, sign)
+
+
+def mirror_vectors(v):
+    """(..., 3) world or heading-frame vectors (positions, linear velocities) -> reflected (y -> -y)."""
+    return v * _like(v, np.array([1.0, -1.0, 1.0]))
+
+
+def mirror_pseudovectors(w):
+    """(..., 3) angular velocities -> those of the reflected motion: (-wx, wy, -wz) (a reflection
+    negates an axial vector's reflected image; in a body frame the rule is the same)."""
+    return w * _like(w, np.array([-1.0, 1.0, -1.0]))
+
+
+def mirror_quats(q):
+    """(..., 4) rotations (w, x, y, z) -> M R M, M = diag(1, -1, 1): (w, -x, y, -z)."""
+    return q * _like(q, np.array([1.0, -1.0, 1.0, -1.0]))

@@ -166,3 +166,26 @@ def observe_state(state, idx: ObservationIndices) -> Tensor:
         state.root_pos, state.root_quat, state.root_lin_vel, state.root_ang_vel,
         state.dof_pos, state.dof_vel, key_pos, idx,
     )
+
+
+def mirrored_observation(state, idx: ObservationIndices, tree) -> Tensor:
+    """The observation (N, 140) of the mirror image of `state`'s character: the pose and
+    velocities reflected about the character's sagittal plane (`padl.character.mirror`), its key
+    points from the forward kinematics of the mirrored pose (`tree`, a
+    `padl.character.kinematics.KinematicTree`). The sword's tip stays on the right hand and the
+    shield's centre on the left forearm: the mirrored character holds its props as the real one
+    does, so its observation is one the policy met in training. Equals `observe_state` of the
+    mirrored state where one is simulated."""
+    from padl.character.kinematics import forward_kinematics
+    from padl.character.mirror import mirror_hinges, mirror_pseudovectors, mirror_qpos, mirror_vectors
+
+    qpos = mirror_qpos(state.character_qpos().double())
+    body_pos, body_rot = forward_kinematics(qpos, tree)
+    offsets = idx.key_offsets.to(qpos.dtype)
+    key_pos = body_pos[:, idx.key_bodies] + (body_rot[:, idx.key_bodies] @ offsets[..., None]).squeeze(-1)
+    dtype = state.root_pos.dtype
+    return compute_character_observation(
+        qpos[:, 0:3].to(dtype), qpos[:, 3:7].to(dtype), mirror_vectors(state.root_lin_vel),
+        mirror_pseudovectors(state.root_ang_vel), qpos[:, 7:].to(dtype), mirror_hinges(state.dof_vel),
+        key_pos.to(dtype), idx,
+    )

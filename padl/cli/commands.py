@@ -271,8 +271,9 @@ def _cmd_export(args: argparse.Namespace) -> None:
     out = Path(args.out)
     if (out / "model.pt").exists():
         raise PadlError(f"{out} already holds a checkpoint")
-    export_policy(Path(args.run), out, critics=args.with_critics)
+    export_policy(Path(args.run), out, critics=args.with_critics, mirror=args.mirror)
     _emit({"run": str(Path(args.run).resolve()), "out": str(out.resolve()), "critics": args.with_critics,
+           "mirror": args.mirror or "as the run's",
            "bytes": sum(f.stat().st_size for f in out.iterdir() if f.is_file())}, args.json)
 
 
@@ -289,7 +290,8 @@ def _cmd_eval_task(args: argparse.Namespace) -> None:
 
     torch.set_num_threads(1)
     conditions = EvalConditions(start=args.start, skill_text=args.skill_text, clips=args.clip or [],
-                                distance=tuple(args.distance) if args.distance else None, goal=args.goal or [])
+                                distance=tuple(args.distance) if args.distance else None, goal=args.goal or [],
+                                mirror=args.mirror)
     result = evaluate_task(Path(args.checkpoint), args.episodes, args.seed, conditions,
                            Path(args.embedding) if args.embedding else None,
                            Path(args.dataset) if args.dataset else None, threads=args.threads,

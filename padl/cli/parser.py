@@ -241,6 +241,9 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--with-critics", action="store_true",
                     help="also keep the value network and the discriminator (about 1.2 MB), so that "
                          "`padl train --init` goes on with them instead of starting them fresh")
+    ex.add_argument("--mirror", choices=("off", "left", "right"),
+                    help="the export acts through the character's mirror for targets on this side "
+                         "(its config's mirror.side; default: the run's)")
     ex.set_defaults(func=c._cmd_export)
 
     av = sub.add_parser(
@@ -280,6 +283,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     et.add_argument(
         "--goal", action="append", metavar="KEY=VALUE", help="override a goal setting (repeatable), e.g. facing_point_prob=1"
+    )
+    et.add_argument(
+        "--mirror", choices=("off", "left", "right"),
+        help="act through the character's mirror for targets on this side (default: as the checkpoint says)",
     )
     et.add_argument("--dataset", help="dataset folder (default: the built-in dataset)")
     et.set_defaults(func=c._cmd_eval_task)

@@ -111,6 +111,7 @@ class Controller:
         self._radii = [float(math.hypot(*sim.model.geom(block_body_name(o)).size[:2])) for o in sim.object_names]
         self.last_waypoints: dict[int, tuple[float, float]] = {}
         self.last_detour: str | None = None
+        self._fresh = True  # the next action starts a command afresh (a mirrored policy picks its side)
 
     def set_commands(self, task_command: str | None = None, skill_command: str | None = None,
                      blend: tuple[str, float] | None = None) -> list[str]:
@@ -151,8 +152,10 @@ class Controller:
                     manner = skill_command or self.skill_command or DEFAULT_SKILL
                     notes.append(f"{parsed.skill_reason}; keeping the skill {manner!r}")
                 self.task_command = task_command
-        if task_command is not None and self.router is not None:
-            self.router.reset()  # a new (or repeated) task command routes from where the character is now
+        if task_command is not None:
+            self._fresh = True  # a new (or repeated) task command: a mirrored policy decides its side afresh
+            if self.router is not None:
+                self.router.reset()  # ... and is routed from where the character is now
         if skill_command is not None:
             self.skill_command = skill_command
         if blend is not None:
@@ -221,7 +224,9 @@ class Controller:
     @torch.no_grad()
     def first_action(self, state: SimState | None = None) -> tuple[str, str, str, Tensor]:
         """Task, object, skill and the chosen policy's action (N, 31) in `state` (default: now);
-        a location or strike policy is aimed at a waypoint past a block in its way (`route`)."""
+        a location or strike policy is aimed at a waypoint past a block in its way (`route`), and a
+        policy whose config says so acts through the character's mirror for targets on that side
+        (`padl.rl.mirror_act`)."""
         task, obj, skill, z = self.current()
         state = self.sim.get_state() if state is None else state
         k = None if obj is None else self.sim.object_names.index(obj)
@@ -229,7 +234,9 @@ class Controller:
         self.last_waypoints = self.route(task, obj, state)
         aim = aimed_at(state, k, self.last_waypoints) if self.last_waypoints else state
         obs = torch.cat((observe_state(state, self.obs_indices), task_goal(task, aim, k), z.expand(n, -1)), dim=-1)
-        return task, obj, skill, self.policies[task].act(obs)
+        fresh = torch.full((n,), self._fresh, dtype=torch.bool)
+        self._fresh = False
+        return task, obj, skill, self.policies[task].act_on(obs, state, fresh)
 
     @torch.no_grad()
     def step(self) -> ControlStep:

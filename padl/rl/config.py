@@ -12,6 +12,7 @@ from padl.env.task_env import EnvConfig, TrackingConfig
 from padl.env.tasks.tasks import TaskConfig
 from padl.errors import PadlError
 from padl.motion.variants import VariantConfig
+from padl.rl.mirror_act import MirrorConfig
 from padl.rl.networks import NetworkConfig
 from padl.sim.base import check_physics_settings
 
@@ -106,6 +107,8 @@ class TrainConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
     goal: TaskConfig = field(default_factory=TaskConfig)
     sim: PhysicsConfig = field(default_factory=PhysicsConfig)
+    # acting through the character's mirror outside training (padl.rl.mirror_act)
+    mirror: MirrorConfig = field(default_factory=MirrorConfig)
 
     def __post_init__(self):
         if self.snapshot_samples < 0:

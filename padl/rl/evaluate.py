@@ -21,6 +21,7 @@ from padl.errors import PadlError
 from padl.motion.dataset import load_dataset
 from padl.motion.library import MotionLibrary
 from padl.rl.config import make_run_env
+from padl.rl.mirror_act import MIRROR_SIDES
 from padl.rl.policy import LoadedPolicy, load_policy
 
 STARTS = ("standing", "reference")
@@ -33,6 +34,7 @@ class EvalConditions:
     clips: list[str] = field(default_factory=list)  # episodes play only these clips (empty: all, by weight)
     distance: tuple[float, float] | None = None  # block distance range (m), location and strike
     goal: list[str] = field(default_factory=list)  # KEY=VALUE overrides of the goal config
+    mirror: str | None = None  # off | left | right: acting through the mirror (None: as the checkpoint says)
 
     def __post_init__(self):
         if self.start is not None and self.start not in STARTS:
@@ -43,10 +45,13 @@ class EvalConditions:
             lo, hi = self.distance
             if not (0 <= lo <= hi < float("inf")):
                 raise PadlError(f"--distance takes MIN MAX with 0 <= MIN <= MAX, got {lo} {hi}")
+        if self.mirror is not None and self.mirror not in MIRROR_SIDES:
+            raise PadlError(f"--mirror must be one of {', '.join(MIRROR_SIDES)}, got {self.mirror!r}")
 
     def to_json(self) -> dict:
         return {"start": self.start or "as trained", "skill_text": self.skill_text, "clips": list(self.clips),
-                "distance": list(self.distance) if self.distance else None, "goal": list(self.goal)}
+                "distance": list(self.distance) if self.distance else None, "goal": list(self.goal),
+                "mirror": self.mirror or "as saved"}
 
 
 def condition_on_latent(env, latent: torch.Tensor) -> None:
@@ -116,6 +121,9 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, condition
 
     conditions = conditions or EvalConditions()
     loaded = load_policy(checkpoint, device)
+    if conditions.mirror is not None:
+        loaded.cfg.mirror.side = conditions.mirror
+    mirrored = loaded.cfg.mirror.side != "off"
     n = min(episodes, 32)
     sim, env = open_env(loaded, conditions, n, seed, embedding, dataset, threads, backend)
     block_task = env.task.num_blocks > 0
@@ -146,8 +154,10 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, condition
             open_ = torch.arange(n) < want  # episodes of this round still running
             first = closest = env.task.distance(sim.get_state()) if block_task else None
             bearing = env.task.target_bearing_deg(sim.get_state())
+            fresh = torch.ones(n, dtype=torch.bool)
             while open_.any():
-                step = env.step(loaded.act(obs))
+                step = env.step(loaded.act_on(obs, sim.get_state(), fresh) if mirrored else loaded.act(obs))
+                fresh = step.terminated | step.truncated  # restarted: their next episode starts afresh
                 r = loaded.task_weight * step.task_reward if with_skill else step.task_reward
                 if with_skill:
                     r = r + loaded.skill_reward(step.char_obs_prev, step.char_obs_next, step.latents)
@@ -187,6 +197,7 @@ def evaluate_task(checkpoint: Path, episodes: int = 32, seed: int = 0, condition
         "fall_rate": round(sum(falls) / episodes, 4),
         "returns": "skill+task" if with_skill else "task",
         "seed": seed,
+        "mirror": loaded.cfg.mirror.side,
         "conditions": conditions.to_json(),
     }
     if sides:  # by the target's bearing at the episode's start

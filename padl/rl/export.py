@@ -21,13 +21,21 @@ ACTING_TENSORS = ("policy", "obs_norm")
 CRITIC_TENSORS = ("value", "discriminator", "disc_norm")
 
 
-def export_policy(run: Path, out: Path, notes: dict | None = None, critics: bool = False) -> None:
+def export_policy(run: Path, out: Path, notes: dict | None = None, critics: bool = False,
+                  mirror: str | None = None) -> None:
     """Write the acting part of the run in `run` to `out` (with `critics`, the value network
     and the discriminator too); `notes` (e.g. the training command and an evaluation) go into
-    metrics.json beside the run's own summary."""
+    metrics.json beside the run's own summary. `mirror` (off, left, right) sets the export's
+    `mirror.side`, the side on which it acts through the character's mirror
+    (`padl.rl.mirror_act`; None: as the run's config says)."""
+    from padl.rl.mirror_act import MirrorConfig
+
     config, tensors, metrics = read_checkpoint(run)
     if "train" not in config or any(k not in tensors for k in ACTING_TENSORS):
         raise PadlError(f"{run}: not a policy run")
+    if mirror is not None:
+        MirrorConfig(side=mirror)  # checked before anything is written
+        config = {**config, "train": {**config["train"], "mirror": {**config["train"].get("mirror", {}), "side": mirror}}}
     keep = ACTING_TENSORS
     if critics:
         missing = [k for k in CRITIC_TENSORS if k not in tensors]

@@ -3,7 +3,7 @@ average or a slim export (`padl.rl.export`: policy and observation normaliser on
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
@@ -27,6 +27,7 @@ class LoadedPolicy:
     disc_norm: RunningNormalizer | None
     task_weight: float  # the run's last lambda_task (1.0 in a slim export)
     device: torch.device = torch.device("cpu")  # where the networks run
+    _mirror: object = field(default=None, repr=False)  # the MirrorActor act_on uses, made on first use
 
     @property
     def task(self) -> str:
@@ -40,6 +41,22 @@ class LoadedPolicy:
     def act(self, obs: Tensor) -> Tensor:
         """(N, obs) raw observations -> the policy's mean action (N, 31), on obs's device."""
         return self.policy.distribution(self.obs_norm(obs.to(self.device))).mean.to(obs.device)
+
+    @torch.no_grad()
+    def act_on(self, obs: Tensor, state, fresh: Tensor | None = None) -> Tensor:
+        """(N, obs) raw observations of `state` (a `padl.sim.SimState`) -> the mean action (N, 31),
+        through the character's mirror where the config's `mirror` says (`padl.rl.mirror_act`;
+        `fresh` (N,) bool: rows that start a new episode, acting as themselves until their
+        target is past the threshold)."""
+        if self.cfg.mirror.side == "off":
+            return self.act(obs)
+        if self._mirror is None or self._mirror.config != self.cfg.mirror:
+            from padl.rl.mirror_act import MirrorActor
+
+            self._mirror = MirrorActor(self.act, self.task, self.cfg.mirror)
+        if fresh is not None:
+            self._mirror.forget(fresh)
+        return self._mirror.act(obs, state)
 
     @torch.no_grad()
     def skill_reward(self, s: Tensor, s2: Tensor, z: Tensor) -> Tensor:

@@ -68,3 +68,43 @@ def test_numpy_and_torch_batches_of_any_shape_agree():
     assert mirror_qpos(qpos.astype(np.float32)).dtype == np.float32
     with pytest.raises(ValueError, match="38 columns"):
         mirror_qpos(qvel)
+
+
+def _clip_states(n: int, seed: int = 0):
+    from padl.motion.library import MotionLibrary
+
+    library = MotionLibrary(DATASET)
+    gen = torch.Generator().manual_seed(seed)
+    _, _, ref = library.reference_state_init(n, gen, library.sample_clips(n, gen))
+    return ref.qpos, ref.qvel
+
+
+def test_the_mirrored_observation_is_the_observation_of_the_mirrored_state():
+    from padl.character.observation import mirrored_observation, observation_indices, observe_state
+    from padl.sim import SimConfig, make_simulator
+
+    qpos, qvel = _clip_states(24)
+    with make_simulator(SimConfig(num_envs=24, threads=1)) as sim:
+        idx = observation_indices(sim.layout)
+        sim.reset(torch.arange(24), qpos, qvel)
+        computed = mirrored_observation(sim.get_state(), idx, kinematic_tree(load_character_model()))
+        sim.reset(torch.arange(24), mirror_qpos(qpos), mirror_qvel(qvel))
+        simulated = observe_state(sim.get_state(), idx)
+    assert computed.shape == (24, 140)
+    assert (computed - simulated).abs().max() < 1e-5
+    # the props stay in their hands: the sword's tip (122 + 3 * 4) is not the left hand's reflection
+    assert (computed[:, 134:137] - simulated[:, 134:137]).abs().max() < 1e-5
+
+
+@pytest.mark.parametrize("offset", ["default_pose", "mid_range"])
+def test_a_mirrored_action_drives_the_mirrored_pd_targets(offset):
+    from padl.character.layout import default_layout
+    from padl.character.mirror import mirror_hinges
+    from padl.env.actions import action_to_pd_targets, make_action_mapping
+
+    mapping = make_action_mapping(default_layout(), offset)
+    actions = torch.randn(64, 31, generator=torch.Generator().manual_seed(3)) * 0.7
+    mirrored = action_to_pd_targets(mirror_hinges(actions), mapping)
+    assert torch.allclose(mirrored, mirror_hinges(action_to_pd_targets(actions, mapping)), atol=1e-5)
+    assert torch.equal(mirror_hinges(mirror_hinges(actions)), actions)
+    assert not torch.allclose(mirror_hinges(actions), actions)

@@ -93,7 +93,8 @@ def test_routing_passes_a_block_in_the_way_that_the_straight_path_walks_into():
     straight = evaluate_routing(HALFWAY, "red", default_policies_dir(), routing=False, seconds=8.0, seed=0)
     assert straight["touched"] >= 12  # walking straight, nearly every character hits the blue block
     assert routed["touched"] <= straight["touched"] - 4
-    assert routed["success"] >= straight["success"]
+    # the detour's way back is a turn to the left, which the policy makes through the mirror
+    assert routed["success"] >= max(6, straight["success"] + 4)
 
 
 def test_routing_arrives_at_a_far_target_past_a_block_halfway_in_12_of_16_episodes():

@@ -44,7 +44,8 @@ def test_eval_of_a_slim_export_reports_task_returns(policies_dir, tmp_path, caps
         assert slim[key] == full[key], key
     assert slim["mean_start_distance_m"] == pytest.approx(3.0, abs=1e-3)
     assert slim["conditions"] == {"start": "standing", "skill_text": None, "clips": [], "distance": [3.0, 3.0],
-                                  "goal": []}
+                                  "goal": [], "mirror": "as saved"}
+    assert slim["mirror"] == full["mirror"] == "off"
 
 
 def test_a_slim_export_warm_starts_a_new_run(policies_dir, tmp_path, capsys):
@@ -87,3 +88,28 @@ def test_an_export_with_its_critics_warm_starts_them_too(policies_dir, tmp_path,
     export_policy(policies_dir / "strike", tmp_path / "slim")
     assert main(["export", str(tmp_path / "slim"), "--out", str(tmp_path / "again"), "--with-critics"]) != 0
     assert "padl: error:" in capsys.readouterr().err and not (tmp_path / "again").exists()
+
+
+def test_an_export_can_act_through_the_mirror_and_an_evaluation_can_override_it(policies_dir, tmp_path, capsys):
+    import json
+
+    from padl.cli import main
+
+    assert main(["export", str(policies_dir / "location"), "--out", str(tmp_path / "m"), "--mirror", "left",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["mirror"] == "left"
+    loaded = load_policy(tmp_path / "m")
+    assert loaded.cfg.mirror.side == "left" and load_policy(policies_dir / "location").cfg.mirror.side == "off"
+    args = ["eval", "task", "--checkpoint", str(tmp_path / "m"), "--episodes", "2", "--start", "standing",
+            "--threads", "1", "--json"]
+    assert main(args) == 0
+    assert json.loads(capsys.readouterr().out)["mirror"] == "left"
+    assert main([*args, "--mirror", "off"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["mirror"] == "off" and result["conditions"]["mirror"] == "off"
+
+
+def test_export_refuses_an_unknown_mirror_side(policies_dir, tmp_path):
+    with pytest.raises(PadlError, match="mirror.side"):
+        export_policy(policies_dir / "location", tmp_path / "m", mirror="both")
+    assert not (tmp_path / "m").exists()

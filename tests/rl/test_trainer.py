@@ -188,8 +188,9 @@ def test_eval_task_json(tmp_path, capsys):
     assert main(["eval", "task", "--checkpoint", str(tmp_path / "run"), "--episodes", "3", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"task", "episodes", "success_rate", "mean_return", "mean_episode_s", "fall_rate", "returns",
-                        "seed", "conditions"}
+                        "seed", "conditions", "mirror"}
     assert out["task"] == "skill" and out["episodes"] == 3 and out["returns"] == "skill+task"
+    assert out["mirror"] == "off"
     assert out["conditions"]["start"] == "as trained"
     assert out["success_rate"] == 1.0 - out["fall_rate"] and 0 < out["mean_episode_s"] <= 10.0
 

@@ -106,6 +106,9 @@ class Task:
     target_dir_dims: tuple[int, int] | None = None
     num_blocks = 0
     reward_target: float | None = None
+    # each goal entry's factor under the character's mirror (y -> -y in the heading frame):
+    # -1 for lateral components of vectors and for roll / yaw of pseudo-vectors, 1 else
+    goal_mirror_signs: tuple[float, ...] = ()
 
     def __init__(self, num_envs: int, config: TaskConfig | None = None, generator: torch.Generator | None = None):
         self.num_envs, self.config = num_envs, config or TaskConfig()
@@ -160,6 +163,7 @@ class FacingTask(Task):
     name = "facing"
     goal_dim = 2
     target_dir_dims = (0, 1)
+    goal_mirror_signs = (1.0, -1.0)
 
     def __init__(self, num_envs, config=None, generator=None):
         super().__init__(num_envs, config, generator)
@@ -264,6 +268,7 @@ class LocationTask(_BlockTask):
     goal_dim = 2
     target_xy_dims = (0, 1)
     reward_target = 0.15
+    goal_mirror_signs = (1.0, -1.0)
 
     def goal_features(self, state):
         return _to_heading(state.object_pos[:, 0, :2] - state.root_pos[:, :2], *_heading(state))
@@ -288,6 +293,9 @@ class StrikeTask(_BlockTask):
     goal_dim = 15
     target_xy_dims = (0, 1)
     reward_target = 0.3
+    # position (3), rotation's tangent and normal (3 + 3), linear velocity (3): vectors;
+    # angular velocity (3): a pseudo-vector
+    goal_mirror_signs = (1.0, -1.0, 1.0) * 4 + (-1.0, 1.0, -1.0)
 
     def goal_features(self, state):
         cos, sin = _heading(state)

@@ -66,3 +66,6 @@ train:
     face_block_weight: 1.0
     location_near_m: 2.0
     direction_block_m: 5.0
+  mirror:
+    side: left
+    above_deg: 30.0
