@@ -155,6 +155,10 @@ stage strike_c4 strike_c3/snapshots/000507904 2000000 --recipe strike --set snap
 stage location_c4 location_c2/snapshots/001007616 1500000 --recipe location --set snapshot_samples=250000 \
   --set ppo.lr=2e-5 --set clip_weights.run=2.0 --set goal.block_angle_deg=180 --set goal.location_near_m=1.0 \
   --set tracking.weight=0.25 --set tracking.anneal_samples=8000000 --set mirror.side=left
+# the skill policy on every clip alike (its reference starts are where it falls), the tracking
+# weight going on from where the skill stage left it
+stage skill_c1 skill 8000000 --recipe skill --set snapshot_samples=1000000 --set 'clip_weights={"*": 1.0}' \
+  --set tracking.weight=0.175 --set tracking.anneal_samples=12000000
 
 if [ ${#ONLY[@]} -eq 0 ]; then
   # where each shipped policy comes from: its last stage, or the snapshot of a campaign stage
