@@ -35,6 +35,10 @@ CONTROL_TASKS = (*TASKS, "skill")
 DEFAULT_SKILL = "walk forward"  # the skill of a task command that names none
 
 
+# m: the approach point's distance short of the target after a detour, per task (docs/control.md)
+APPROACH_M = {"strike": 2.0}
+
+
 def object_view(state: SimState, k: int) -> SimState:
     """The state with object k as the only (first) object: the view a one-block task policy sees."""
     return dataclasses.replace(
@@ -87,7 +91,7 @@ class Controller:
     """Drives every environment of `sim` (a scene with the parser's objects) from two commands."""
 
     def __init__(self, sim: Simulator, policies: dict[str, LoadedPolicy], parser: CommandParser, skill_space,
-                 routing: bool = True):
+                 routing: bool = True, approach: bool = True):
         missing = [o for o in parser.objects if o not in sim.object_names]
         if missing:
             raise PadlError(f"the scene has no {missing[0]} object")
@@ -108,6 +112,8 @@ class Controller:
         self.skill_is_default = False  # whether current()'s skill was DEFAULT_SKILL
         # location and strike go around blocks in the way (padl.control.routing); None: straight
         self.router = Router() if routing else None
+        # after a detour, the strike heads for a point short of its block first, to meet it head-on
+        self.approach_m = dict(APPROACH_M) if approach else {}
         self._radii = [float(math.hypot(*sim.model.geom(block_body_name(o)).size[:2])) for o in sim.object_names]
         self.last_waypoints: dict[int, tuple[float, float]] = {}
         self.last_detour: str | None = None
@@ -215,7 +221,7 @@ class Controller:
             xy = [tuple(map(float, p[:2])) for p in state.object_pos[row]]
             obstacles = [Obstacle(n, c, r) for n, c, r in zip(names, xy, self._radii)]
             start = tuple(map(float, state.root_pos[row, :2]))
-            point = self.router.aim(row, start, obj, xy[k], obstacles)
+            point = self.router.aim(row, start, obj, xy[k], obstacles, self.approach_m.get(task, 0.0))
             if point is not None:
                 points[row] = point
         self.last_detour = self.router.detour(0, obj)

@@ -8,7 +8,17 @@ import torch
 
 from padl.control.controller import Controller, aimed_at, task_goal
 from padl.control.parser import CommandParser
-from padl.control.routing import BODY_HALF_WIDTH, CLEARANCE, REACH, Obstacle, Router, blocking, side_of, waypoint
+from padl.control.routing import (
+    BODY_HALF_WIDTH,
+    CLEARANCE,
+    REACH,
+    Obstacle,
+    Router,
+    approach_point,
+    blocking,
+    side_of,
+    waypoint,
+)
 from padl.control.scene_file import parse_scene
 from padl.embedding.space import SkillSpace
 from padl.rl.policy import load_policy
@@ -49,6 +59,31 @@ def test_the_router_keeps_its_waypoint_until_reached_then_counts_the_block_passe
     assert router.aim(0, near, "red", (4.0, 0.0), blue) is None  # reached: straight on
     assert router.aim(0, (1.0, 0.0), "red", (4.0, 0.0), blue) is None  # and blue stays passed
     assert router.aim(1, (0.0, 0.0), "red", (4.0, 0.0), blue) == first  # another character routes anew
+
+
+def test_after_a_detour_an_approach_point_short_of_the_target_comes_before_the_target():
+    assert approach_point((0.0, 0.0), (7.0, 0.0), 2.0) == pytest.approx((5.0, 0.0))
+    assert approach_point((0.0, 0.0), (3.0, 4.0), 2.0) == pytest.approx((1.8, 2.4))
+    assert approach_point((0.0, 0.0), (2.5, 0.0), 2.0) is None  # too near for one
+    assert approach_point((0.0, 0.0), (7.0, 0.0), 0.0) is None
+    router, blocks = Router(), [Obstacle("green", (3.5, -0.3), 0.28), Obstacle("blue", (7.0, 0.0), 0.28)]
+    detour = router.aim(0, (0.0, 0.0), "blue", (7.0, 0.0), blocks, approach_m=2.0)
+    assert detour is not None and detour[1] > 0  # round green on the left
+    assert router.aim(0, detour, "blue", (7.0, 0.0), blocks, approach_m=2.0) == pytest.approx((5.0, 0.0))
+    assert router.approach(0, "blue") == pytest.approx((5.0, 0.0)) and router.detour(0, "blue") is None
+    assert router.aim(0, (4.0, 0.6), "blue", (7.0, 0.0), blocks, approach_m=2.0) == pytest.approx((5.0, 0.0))
+    assert router.aim(0, (5.2, 0.1), "blue", (7.0, 0.0), blocks, approach_m=2.0) is None  # reached: the target
+    assert router.approach(0, "blue") is None
+    # without an approach distance the target follows the detour at once; with no detour there is none
+    plain = Router()
+    assert plain.aim(0, detour, "blue", (7.0, 0.0), blocks) is not None  # the detour is chosen here
+    assert plain.aim(0, detour, "blue", (7.0, 0.0), blocks) is None
+    clear = Router()
+    assert clear.aim(0, (0.0, 3.0), "blue", (7.0, 3.0), blocks, approach_m=2.0) is None
+    # none where it would stand on another block: 2 m short of red is where blue stands
+    halfway, short = Router(), [Obstacle("blue", (2.0, 0.05), 0.28), Obstacle("red", (4.0, 0.0), 0.28)]
+    point = halfway.aim(0, (0.0, 0.0), "red", (4.0, 0.0), short, approach_m=2.0)
+    assert halfway.aim(0, point, "red", (4.0, 0.0), short, approach_m=2.0) is None
 
 
 def test_the_controller_aims_the_policy_at_the_waypoint_only_with_routing(policies_dir):
@@ -107,3 +142,21 @@ def test_routing_arrives_at_a_far_target_past_a_block_halfway_in_12_of_16_episod
     straight = evaluate_routing(HALFWAY_FAR, "red", default_policies_dir(), routing=False, seconds=10.0, seed=0)
     assert routed["success"] >= 12 and routed["touched"] <= 1
     assert straight["success"] <= routed["success"] - 3
+
+
+def test_the_strike_meets_its_block_head_on_after_a_detour_and_tips_it():
+    """`make demo`'s scene: blue 7 m ahead, green just right of the way. The shipped strike policy,
+    routed round green, passes blue at a glancing angle without tipping it unless an approach
+    point 2 m short of blue comes first (docs/control.md, Routing)."""
+    from pathlib import Path
+
+    from padl.control.play import default_policies_dir
+    from padl.control.scene_file import load_scene
+    from padl.eval.routing import evaluate_routing
+
+    scene = load_scene(Path("padl/data/scenes/demo.yaml"))
+    runs = {approach: evaluate_routing(scene, "blue", default_policies_dir(), routing=True, seconds=14.0, seed=0,
+                                       task="strike", approach=approach) for approach in (True, False)}
+    assert runs[True]["task"] == "strike" and runs[True]["approach"] and not runs[False]["approach"]
+    assert runs[True]["success"] >= 12
+    assert runs[False]["success"] <= runs[True]["success"] - 8
