@@ -33,6 +33,9 @@
 # 475 s, location_c2 2.5M in 382 s, strike_c2 2.5M in 629 s, location_c3 1.5M in 349 s and
 # strike_c3 1.0M in 679 s (the policy in bfloat16 from strike_c3 on), whose 0.5M snapshot (232 s)
 # is the shipped strike policy; the final export takes it from there.
+# The third round, on the same machine, replaced none: strike_c4 2.0M in 1275 s, location_c4 1.5M
+# in 439 s, skill_c1 stopped at about 6.2M of its 8M (its 1M-5M snapshots measured: none better on
+# both coverage AUC and skill top-1).
 set -euo pipefail
 RUNS=${1:-runs/shipped}
 shift $(( $# > 0 ? 1 : 0 ))
