@@ -20,6 +20,19 @@ def _wait(predicate, timeout=20.0):
     return False
 
 
+def _settled(read, quiet=1.5, timeout=20.0):
+    """Whether `read()` stops changing for `quiet` seconds within `timeout`."""
+    end, last, since = time.time() + timeout, read(), time.time()
+    while time.time() < end:
+        time.sleep(0.1)
+        now = read()
+        if now != last:
+            last, since = now, time.time()
+        elif time.time() - since >= quiet:
+            return True
+    return False
+
+
 def test_page_loads_and_typed_commands_drive_the_character(policies_dir):
     from playwright.sync_api import sync_playwright
 
@@ -212,7 +225,8 @@ def test_the_camera_follows_the_character_and_the_target_is_outlined():
             # a fixed view: the camera stays put and the character leaves it
             viewer.follow_box.value = False
             camera = next(iter(viewer.server.get_clients().values())).camera
-            time.sleep(1.0)  # the page reports its camera back with a delay: the last move followed lands first
+            # the page reports its camera back with a delay: the last moves followed land first
+            assert _settled(lambda: tuple(camera.look_at)), "the camera went on following"
             look = tuple(camera.look_at)
             where = viewer.sim.get_state().root_pos[0, :2].clone()
             steps = viewer.steps
