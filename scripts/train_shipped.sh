@@ -35,7 +35,7 @@
 # is the shipped strike policy; the final export takes it from there.
 # The third round, on the same machine, replaced none: strike_c4 2.0M in 1275 s, location_c4 1.5M
 # in 439 s, skill_c1 stopped at about 6.2M of its 8M (its 1M-5M snapshots measured: none better on
-# both coverage AUC and skill top-1).
+# both coverage AUC and skill top-1); facing_c3 3.0M in 583 s (none of its snapshots better).
 set -euo pipefail
 RUNS=${1:-runs/shipped}
 shift $(( $# > 0 ? 1 : 0 ))
@@ -162,6 +162,8 @@ stage location_c4 location_c2/snapshots/001007616 1500000 --recipe location --se
 # weight going on from where the skill stage left it
 stage skill_c1 skill 8000000 --recipe skill --set snapshot_samples=1000000 --set 'clip_weights={"*": 1.0}' \
   --set tracking.weight=0.175 --set tracking.anneal_samples=12000000
+# the shipped facing policy with the jog and the run weighted up (it falls under both from standing)
+stage facing_c3 facing 3000000 --recipe facing --set "$RUN_W" --set snapshot_samples=500000
 
 if [ ${#ONLY[@]} -eq 0 ]; then
   # where each shipped policy comes from: its last stage, or the snapshot of a campaign stage
