@@ -30,6 +30,12 @@ class Obstacle:
     radius: float
 
 
+def keep_off(ob: Obstacle, clearance: float) -> float:
+    """How far the character's centre stays from `ob`'s centre: the block's radius, the clearance
+    and the character's half-width."""
+    return ob.radius + clearance + BODY_HALF_WIDTH
+
+
 def path_distance(start: tuple[float, float], end: tuple[float, float], point: tuple[float, float]) -> tuple[float, float]:
     """(distance from `point` to the segment start-end, the point's position along it as a share
     of its length, unclamped)."""
@@ -48,7 +54,7 @@ def blocking(start: tuple[float, float], target: tuple[float, float], obstacles:
     hits = []
     for ob in obstacles:
         dist, along = path_distance(start, target, ob.centre)
-        if 0.0 < along < 1.0 and dist < ob.radius + clearance + BODY_HALF_WIDTH:
+        if 0.0 < along < 1.0 and dist < keep_off(ob, clearance):
             hits.append((along, ob))
     return min(hits, key=lambda h: h[0])[1] if hits else None
 
@@ -65,7 +71,7 @@ def waypoint(start: tuple[float, float], target: tuple[float, float], ob: Obstac
     dx, dy = target[0] - start[0], target[1] - start[1]
     norm = math.hypot(dx, dy) or 1.0
     nx, ny = -dy / norm, dx / norm  # the path's left
-    offset = side * (ob.radius + clearance + BODY_HALF_WIDTH)
+    offset = side * keep_off(ob, clearance)
     return ob.centre[0] + offset * nx, ob.centre[1] + offset * ny
 
 
@@ -131,7 +137,7 @@ class Router:
             passed.add(block)
             del self._detours[key]
             after = approach_point(origin, target, approach_m)
-            if after is not None and all(math.dist(after, o.centre) > o.radius + self.clearance + BODY_HALF_WIDTH
+            if after is not None and all(math.dist(after, o.centre) > keep_off(o, self.clearance)
                                          for o in obstacles if o.name != target_name):
                 self._approach[key] = after  # (none where it would stand on another block)
         ob = blocking(start, target, [o for o in obstacles if o.name != target_name and o.name not in passed],

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import torch
 
-from padl.control.controller import Controller
+from padl.control.controller import Controller, task_towards
 from padl.control.parser import CommandParser
 from padl.control.scene_file import START_JITTER_DEG, START_JITTER_M, Scene, perturbed_starts
 from padl.rl.policy import load_policy
@@ -40,7 +40,6 @@ def evaluate_routing(scene: Scene, target: str, policies_dir: Path, routing: boo
     from padl.control.parser import make_backend
     from padl.control.play import standing_qpos
     from padl.embedding.space import SkillSpace
-    from padl.env.tasks.rewards import STRIKE_TIPPED, compute_block_up
     from padl.errors import PadlError
 
     if task not in COMMANDS:
@@ -61,11 +60,8 @@ def evaluate_routing(scene: Scene, target: str, policies_dir: Path, routing: boo
         touched = torch.zeros(episodes, dtype=torch.bool)
         for _ in range(max(1, round(seconds / sim.control_dt))):
             state = controller.step().state
-            if task == "strike":
-                done = compute_block_up(state.object_quat[:, k]) < STRIKE_TIPPED
-            else:
-                done = (state.object_pos[:, k, :2] - state.root_pos[:, :2]).norm(dim=-1) < 1.0
-            arrived |= done & ~touched  # arriving counts only before any touch
+            goal, view = task_towards(task, state, k)  # the task's own success test, as `padl play` reads it
+            arrived |= goal.success(view) & ~touched  # arriving counts only before any touch
             moved = (state.object_pos[:, others, :2] - start.object_pos[:, others, :2]).norm(dim=-1) > MOVED_M
             dot = (state.object_quat[:, others] * start.object_quat[:, others]).sum(-1).abs().clamp(max=1.0)
             tilted = 2 * torch.rad2deg(torch.acos(dot)) > TILTED_DEG
