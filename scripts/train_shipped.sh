@@ -36,6 +36,9 @@
 # The third round, on the same machine, replaced none: strike_c4 2.0M in 1275 s, location_c4 1.5M
 # in 439 s, skill_c1 stopped at about 6.2M of its 8M (its 1M-5M snapshots measured: none better on
 # both coverage AUC and skill top-1); facing_c3 3.0M in 583 s (none of its snapshots better).
+# The fourth round, on the same machine: facing_c4 4.0M in 1492 s, facing_c5 1.5M in 468 s,
+# facing_c6 1.0M in 298 s and facing_c7 1.5M in 340 s (run as 750k, then resumed to 1.5M), whose
+# 1,007,616-sample snapshot (257 s) is the shipped facing policy.
 set -euo pipefail
 RUNS=${1:-runs/shipped}
 shift $(( $# > 0 ? 1 : 0 ))
@@ -164,10 +167,22 @@ stage skill_c1 skill 8000000 --recipe skill --set snapshot_samples=1000000 --set
   --set tracking.weight=0.175 --set tracking.anneal_samples=12000000
 # the shipped facing policy with the jog and the run weighted up (it falls under both from standing)
 stage facing_c3 facing 3000000 --recipe facing --set "$RUN_W" --set snapshot_samples=500000
+# the fourth round: facing_c1 again (snapshots every 500k), then on from its end with the walk
+# weighted twice, then at half the learning rate with the walk and the run weighted 1.5; the
+# tracking weight restarts at the recipe's in each, and the policy is not held while the fresh value
+# network and discriminator of facing_c4 catch up (as it ran)
+stage facing_c4 location 4000000 --recipe facing --set snapshot_samples=500000 --set ppo.policy_warmup_samples=0
+stage facing_c5 facing_c4 1500000 --recipe facing --set snapshot_samples=250000 --set clip_weights.walk=2.0
+stage facing_c6 facing_c5 1000000 --recipe facing --set snapshot_samples=125000 --set ppo.lr=1.0e-5 \
+  --set clip_weights.walk=1.5 --set clip_weights.run=1.5
+# from facing_c6's snapshot that passed the rule, at a quarter of the recipe's learning rate with
+# the run weighted 2
+stage facing_c7 facing_c6/snapshots/000630784 1500000 --recipe facing --set snapshot_samples=125000 \
+  --set ppo.lr=5.0e-6 --set clip_weights.walk=1.5 --set clip_weights.run=2.0
 
 if [ ${#ONLY[@]} -eq 0 ]; then
   # where each shipped policy comes from: its last stage, or the snapshot of a campaign stage
-  declare -A SHIPPED=([skill]=skill [location]=location [strike]=strike_c3/snapshots/000507904 [facing]=facing)
+  declare -A SHIPPED=([skill]=skill [location]=location [strike]=strike_c3/snapshots/000507904 [facing]=facing_c7/snapshots/001007616)
   # the side each acts through the character's mirror on (docs/control.md, "Acting through the mirror")
   declare -A MIRROR=([skill]=off [location]=left [strike]=off [facing]=off)
   for task in skill location strike facing; do

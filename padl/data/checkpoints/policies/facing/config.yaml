@@ -1,31 +1,40 @@
 train:
   task: facing
-  num_envs: 64
+  num_envs: 256
   samples: 1500000
   seed: 0
-  snapshot_samples: 250000
+  snapshot_samples: 125000
+  checkpoint_s: 300.0
   clip_weights:
     '*': 0.05
-    walk: 1.0
+    walk: 1.5
     jog: 1.0
-    run: 1.0
+    run: 2.0
     stealthy_walk: 1.0
     zombie_walk: 1.0
+  variants:
+    mirror: 0.0
+    turn: 0.0
   ppo:
     horizon: 32
     epochs: 4
-    minibatches: 4
-    lr: 2.0e-05
+    value_epochs: 0
+    minibatches: 16
+    lr: 5.0e-06
     clip: 0.2
     gamma: 0.99
     lam: 0.95
     value_coef: 1.0
     grad_clip: 1.0
     update_threads: 0
+    fused_adam: false
+    policy_warmup_samples: 0
   discriminator:
     lr: 0.0001
     w_d: 0.5
     w_gp: 5.0
+    epochs: 1
+    gp_fraction: 0.25
   reward:
     task_weight_init: 3.0
     task_weight_gain: 0.5
@@ -38,14 +47,13 @@ train:
     root_vel_scale: 2.0
   network:
     preset: cpu
-    discriminator_hidden:
-    - 256
-    - 256
+    hidden_layers: null
+    discriminator_hidden: null
     log_std: -2.9
     log_std_lower_body: -3.5
     learn_std: false
-    hidden_layers: null
     bf16: null
+    bf16_policy: null
   env:
     episode_s: 10.0
     rsi_prob: 0.5
@@ -67,3 +75,14 @@ train:
     location_near_m: 2.0
     direction_block_m: 5.0
     facing_point_prob: 0.0
+  sim:
+    precision: auto
+    naconmax: 0
+    njmax: 0
+  mirror:
+    side: 'off'
+    above_deg: 30.0
+sources:
+  init: RUNS/facing_c6/snapshots/000630784
+  dataset: null
+  embedding: null
