@@ -4,7 +4,7 @@
 # Init: the facing policy before it (scripts/train_shipped.sh, stage facing_loc).
 #   padl train --recipe facing --init RUNS/facing_loc --out RUNS/facing
 # The update (256 environments, 16 minibatches, the discriminator in 1 of the 4 passes with the
-# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it) is the faster
+# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it, fused Adam) is the faster
 # one of docs/scale.md, "The learning tax";
 # the shipped policy was trained at 64 environments with every pass for the discriminator.
 task: facing
@@ -14,6 +14,7 @@ snapshot_samples: 250000
 clip_weights: {"*": 0.05, walk: 1.0, jog: 1.0, run: 1.0, stealthy_walk: 1.0, zombie_walk: 1.0}
 ppo:
   minibatches: 16
+  fused_adam: true
   lr: 2.0e-05
 discriminator:
   epochs: 1

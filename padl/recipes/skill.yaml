@@ -3,7 +3,7 @@
 # Init: the skill policy that walks, jogs and runs (scripts/train_shipped.sh, stage skill_run).
 #   padl train --recipe skill --init RUNS/skill_run --out RUNS/skill
 # The update (256 environments, 16 minibatches, the discriminator in 1 of the 4 passes with the
-# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it) is the faster
+# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it, fused Adam) is the faster
 # one of docs/scale.md, "The learning tax";
 # the shipped policy was trained at 64 environments with every pass for the discriminator.
 task: skill
@@ -13,6 +13,7 @@ snapshot_samples: 2000000
 clip_weights: {"*": 0.5, walk: 1.0, jog: 1.0, run: 1.0, stealthy_walk: 1.0, zombie_walk: 1.0}
 ppo:
   minibatches: 16
+  fused_adam: true
 discriminator:
   epochs: 1
   gp_fraction: 0.25

@@ -6,7 +6,7 @@
 # through three campaign stages with the settings they name (scripts/train_shipped.sh,
 # strike_c1 to strike_c3; the 507,904-sample snapshot of strike_c3; docs/results.md).
 # The update (256 environments, 16 minibatches, the discriminator in 1 of the 4 passes with the
-# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it) is the faster
+# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it, fused Adam) is the faster
 # one of docs/scale.md, "The learning tax";
 # the shipped policy was trained at 64 environments with every pass for the discriminator.
 task: strike
@@ -17,6 +17,7 @@ clip_weights: {"*": 0.05, walk: 1.0, jog: 1.0, run: 1.0, kick: 0.6, punch: 0.3, 
                stealthy_walk: 0.3, zombie_walk: 0.3}
 ppo:
   minibatches: 16
+  fused_adam: true
   lr: 2.0e-05
 discriminator:
   epochs: 1

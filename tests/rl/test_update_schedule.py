@@ -128,3 +128,24 @@ def test_a_runs_phases_add_up_to_no_more_than_its_wall_time(tmp_path):
     assert all(phases[k] > 0 for k in ("physics_us", "rollout_other_us", "update_ppo_us", "update_disc_us"))
     assert phases["total_us"] <= 1e6 / metrics["samples_per_s"] * 1.01
     assert phases["total_us"] >= 0.5e6 / metrics["samples_per_s"]  # the phases are most of the time
+
+
+def test_fused_adam_takes_the_steps_the_default_adam_takes():
+    """`ppo.fused_adam` (one kernel over all parameters, the recipes' setting) changes how Adam
+    is computed, not what it computes: from the same start, one update of each ends with the
+    same networks up to rounding, and both moved."""
+    ends, starts = {}, {}
+    for fused in (False, True):
+        cfg = _cfg()
+        cfg.ppo.fused_adam = fused
+        with make_simulator(SimConfig(num_envs=4)) as sim:
+            t = Trainer(_env(sim), cfg)
+            assert all(o.defaults["fused"] is (True if fused else None) for o in (t.optimizer, t.disc_optimizer))
+            nets = lambda: [p.detach().clone() for m in (t.policy, t.value, t.disc) for p in m.parameters()]  # noqa: E731
+            starts[fused] = nets()
+            t.update(t.rollout())
+            ends[fused] = nets()
+    assert all(torch.equal(a, b) for a, b in zip(starts[False], starts[True]))
+    assert any(not torch.equal(a, b) for a, b in zip(starts[False], ends[False]))
+    for a, b in zip(ends[False], ends[True]):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-6)
