@@ -39,6 +39,9 @@
 # The fourth round, on the same machine: facing_c4 4.0M in 1492 s, facing_c5 1.5M in 468 s,
 # facing_c6 1.0M in 298 s and facing_c7 1.5M in 340 s (run as 750k, then resumed to 1.5M), whose
 # 1,007,616-sample snapshot (257 s) is the shipped facing policy.
+# The fifth round, on the same machine (sharing it with evaluations), replaced none: facing_c8
+# 1.5M in 211 s; strike_c5 stopped at 2.44M (858 s), strike_c6 at 0.93M (470 s), strike_c7 at
+# 0.74M (184 s) and strike_l1 at 2.70M (1209 s), each once its snapshots had lost the walk.
 set -euo pipefail
 RUNS=${1:-runs/shipped}
 shift $(( $# > 0 ? 1 : 0 ))
@@ -179,6 +182,20 @@ stage facing_c6 facing_c5 1000000 --recipe facing --set snapshot_samples=125000 
 # the run weighted 2
 stage facing_c7 facing_c6/snapshots/000630784 1500000 --recipe facing --set snapshot_samples=125000 \
   --set ppo.lr=5.0e-6 --set clip_weights.walk=1.5 --set clip_weights.run=2.0
+# the fifth round: facing_c7's shipped snapshot with half its episodes aimed at points 2-5 m away;
+# the committed strike policy with critics of its own (held for 500k samples), then on from there
+# at lower learning rates, and without the facing bonus; a strike policy from the location policy
+stage facing_c8 facing_c7/snapshots/001007616 1500000 --recipe facing --set snapshot_samples=125000 \
+  --set ppo.lr=5.0e-6 --set clip_weights.walk=1.5 --set clip_weights.run=2.0 --set goal.facing_point_prob=0.5 \
+  --set goal.min_distance=2 --set goal.max_distance=5
+STRIKE5=(--recipe strike --set clip_weights.walk=2.0 --set clip_weights.jog=2.0 --set tracking.weight=0.1
+  --set tracking.anneal_samples=3500000)
+stage strike_c5 strike 3500000 "${STRIKE5[@]}" --set ppo.policy_warmup_samples=500000 --set snapshot_samples=250000 \
+  --set ppo.lr=1e-5 --set env.rsi_prob=0.3
+stage strike_c6 strike_c5/snapshots/000507904 1250000 "${STRIKE5[@]}" --set snapshot_samples=125000 --set ppo.lr=2e-6
+stage strike_c7 strike_c5/snapshots/000507904 1000000 "${STRIKE5[@]}" --set snapshot_samples=125000 --set ppo.lr=5e-6 \
+  --set goal.face_block_weight=0
+stage strike_l1 location 4000000 --recipe strike --set ppo.policy_warmup_samples=500000 --set snapshot_samples=250000
 
 if [ ${#ONLY[@]} -eq 0 ]; then
   # where each shipped policy comes from: its last stage, or the snapshot of a campaign stage
