@@ -41,7 +41,8 @@
 # 1,007,616-sample snapshot (257 s) is the shipped facing policy.
 # The fifth round, on the same machine (sharing it with evaluations), replaced none: facing_c8
 # 1.5M in 211 s; strike_c5 stopped at 2.44M (858 s), strike_c6 at 0.93M (470 s), strike_c7 at
-# 0.74M (184 s) and strike_l1 at 2.70M (1209 s), each once its snapshots had lost the walk.
+# 0.74M (184 s) and strike_l1 at 2.70M (1209 s), each once its snapshots had lost the walk;
+# facing_c9 1.5M in 405 s.
 set -euo pipefail
 RUNS=${1:-runs/shipped}
 shift $(( $# > 0 ? 1 : 0 ))
@@ -196,6 +197,9 @@ stage strike_c6 strike_c5/snapshots/000507904 1250000 "${STRIKE5[@]}" --set snap
 stage strike_c7 strike_c5/snapshots/000507904 1000000 "${STRIKE5[@]}" --set snapshot_samples=125000 --set ppo.lr=5e-6 \
   --set goal.face_block_weight=0
 stage strike_l1 location 4000000 --recipe strike --set ppo.policy_warmup_samples=500000 --set snapshot_samples=250000
+# facing_c7's shipped snapshot paid for standing still (turning on the spot)
+stage facing_c9 facing_c7/snapshots/001007616 1500000 --recipe facing --set snapshot_samples=125000 \
+  --set ppo.lr=5.0e-6 --set clip_weights.walk=1.5 --set clip_weights.run=2.0 --set goal.facing_still_weight=0.5
 
 if [ ${#ONLY[@]} -eq 0 ]; then
   # where each shipped policy comes from: its last stage, or the snapshot of a campaign stage

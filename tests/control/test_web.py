@@ -138,7 +138,7 @@ def test_the_viewer_under_abuse(policies_dir):
             elapsed = time.perf_counter() - t0
             assert rate > 100  # hundreds of commands a second
             sim_rate = (viewer.steps - steps) / elapsed
-            assert sim_rate > 0.5 / viewer.sim.control_dt, sim_rate  # still stepping near its 30 Hz
+            assert sim_rate > 0.5 / viewer.sim.control_dt, (sim_rate, viewer.paused, viewer.status)  # near its 30 Hz
             pages[0].close()  # an abrupt disconnect while the others stay open
             pages[1].context.close()
             viewer.set_commands(task="knock over the navy block", skill="spin in place")

@@ -190,6 +190,23 @@ def test_facing_without_points_draws_what_it_always_drew():
         TaskConfig(facing_point_prob=1.5)
 
 
+def test_the_facing_stillness_weight_pays_for_turning_on_the_spot():
+    from padl.env.tasks.tasks import TaskConfig
+
+    plain, still = FacingTask(3), FacingTask(3, TaskConfig(facing_still_weight=0.5))
+    for task in (plain, still):
+        task.target = torch.tensor([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
+    st = _standing_state(torch.zeros(3, 2), torch.zeros(3))
+    speed = torch.tensor([0.0, 1.2, 3.0])  # standing, a walk, a run, each along +x
+    moving = replace(st, root_lin_vel=torch.stack((speed, torch.zeros(3), torch.zeros(3)), dim=-1))
+    assert torch.equal(plain.reward(moving), plain.reward(st))  # the paper's reward reads no speed
+    extra = still.reward(moving) - plain.reward(moving)
+    assert torch.allclose(extra, 0.5 * torch.exp(-speed**2), atol=1e-6)
+    assert extra[0] == 0.5 and extra[1] < 0.15 and extra[2] < 1e-3  # standing pays most
+    with pytest.raises(PadlError, match="facing_still_weight"):
+        TaskConfig(facing_still_weight=-0.1)
+
+
 def test_block_bearing_is_the_angle_between_facing_and_the_direction_to_the_block():
     yaw = torch.tensor([0.0, 0.0, 0.0, math.pi / 2])
     state = _standing_state(torch.zeros(4, 2), yaw)

@@ -23,6 +23,12 @@ def compute_facing_reward(facing_dir: Tensor, target_dir: Tensor, cap: float = 0
     return torch.clamp((facing_dir * target_dir).sum(-1), max=cap)
 
 
+def compute_stillness(root_vel: Tensor) -> Tensor:
+    """exp(-|v|^2) of the pelvis's ground velocity v (N,2) in m/s -> (N,): 1 standing, 0.24 at a
+    walk's 1.2 m/s, near 0 running (the facing task's reward for turning on the spot)."""
+    return torch.exp(-(root_vel * root_vel).sum(-1))
+
+
 def compute_facing_error_deg(facing_dir: Tensor, target_dir: Tensor) -> Tensor:
     """Angle in degrees, in [0, 180], between facing_dir and target_dir (N,2), both unit -> (N,)."""
     return torch.rad2deg(torch.acos((facing_dir * target_dir).sum(-1).clamp(-1, 1)))

@@ -22,6 +22,7 @@ from padl.env.tasks.rewards import (
     compute_facing_toward,
     compute_location_reward,
     compute_point_direction,
+    compute_stillness,
     compute_strike_reward,
 )
 from padl.errors import PadlError
@@ -43,10 +44,13 @@ class TaskConfig:
     location_near_m: float = 2.0  # location: r_task is a flat 0.8 inside this radius (the paper's 2 m)
     direction_block_m: float = 5.0  # facing warm-started from a block task reads d* as a block this far along it
     facing_point_prob: float = 0.0  # facing: share of episodes aimed at a point on the floor, re-aimed every step
+    facing_still_weight: float = 0.0  # facing: r_task += this x exp(-|v|^2), v the pelvis's ground velocity (m/s)
 
     def __post_init__(self):
         if not 0.0 <= self.facing_point_prob <= 1.0:
             raise PadlError(f"goal.facing_point_prob must lie in [0, 1], got {self.facing_point_prob}")
+        if self.facing_still_weight < 0:
+            raise PadlError(f"goal.facing_still_weight must be >= 0, got {self.facing_still_weight}")
 
 
 def block_angle_limit_deg(start_deg: float, curriculum_samples: int, samples: int) -> float:
@@ -198,7 +202,10 @@ class FacingTask(Task):
         return _to_heading(self._aim(state), *_heading(state))
 
     def reward(self, state):
-        return compute_facing_reward(_facing(state), self._aim(state), self.config.facing_reward_cap)
+        r = compute_facing_reward(_facing(state), self._aim(state), self.config.facing_reward_cap)
+        if self.config.facing_still_weight:  # turning on the spot pays more than walking round
+            r = r + self.config.facing_still_weight * compute_stillness(state.root_lin_vel[:, :2].float())
+        return r
 
     def success(self, state):
         return self.heading_error_deg(state) < self.config.facing_success_deg
