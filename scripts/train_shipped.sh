@@ -39,10 +39,11 @@
 # The fourth round, on the same machine: facing_c4 4.0M in 1492 s, facing_c5 1.5M in 468 s,
 # facing_c6 1.0M in 298 s and facing_c7 1.5M in 340 s (run as 750k, then resumed to 1.5M), whose
 # 1,007,616-sample snapshot (257 s) is the shipped facing policy.
-# The fifth round, on the same machine (sharing it with evaluations), replaced none: facing_c8
+# The fifth round, on the same machine (sharing it with evaluations): facing_c8
 # 1.5M in 211 s; strike_c5 stopped at 2.44M (858 s), strike_c6 at 0.93M (470 s), strike_c7 at
 # 0.74M (184 s) and strike_l1 at 2.70M (1209 s), each once its snapshots had lost the walk;
-# facing_c9 1.5M in 405 s.
+# facing_c9 1.5M in 405 s; strike_c8 1.25M in 261 s, whose 253,952-sample snapshot (37 s) is the
+# shipped strike policy.
 set -euo pipefail
 RUNS=${1:-runs/shipped}
 shift $(( $# > 0 ? 1 : 0 ))
@@ -184,26 +185,30 @@ stage facing_c6 facing_c5 1000000 --recipe facing --set snapshot_samples=125000 
 stage facing_c7 facing_c6/snapshots/000630784 1500000 --recipe facing --set snapshot_samples=125000 \
   --set ppo.lr=5.0e-6 --set clip_weights.walk=1.5 --set clip_weights.run=2.0
 # the fifth round: facing_c7's shipped snapshot with half its episodes aimed at points 2-5 m away;
-# the committed strike policy with critics of its own (held for 500k samples), then on from there
+# the shipped strike (strike_c3 at 0.5M) with critics of its own (held for 500k samples), then on from there
 # at lower learning rates, and without the facing bonus; a strike policy from the location policy
 stage facing_c8 facing_c7/snapshots/001007616 1500000 --recipe facing --set snapshot_samples=125000 \
   --set ppo.lr=5.0e-6 --set clip_weights.walk=1.5 --set clip_weights.run=2.0 --set goal.facing_point_prob=0.5 \
   --set goal.min_distance=2 --set goal.max_distance=5
 STRIKE5=(--recipe strike --set clip_weights.walk=2.0 --set clip_weights.jog=2.0 --set tracking.weight=0.1
   --set tracking.anneal_samples=3500000)
-stage strike_c5 strike 3500000 "${STRIKE5[@]}" --set ppo.policy_warmup_samples=500000 --set snapshot_samples=250000 \
+stage strike_c5 strike_c3/snapshots/000507904 3500000 "${STRIKE5[@]}" --set ppo.policy_warmup_samples=500000 --set snapshot_samples=250000 \
   --set ppo.lr=1e-5 --set env.rsi_prob=0.3
 stage strike_c6 strike_c5/snapshots/000507904 1250000 "${STRIKE5[@]}" --set snapshot_samples=125000 --set ppo.lr=2e-6
 stage strike_c7 strike_c5/snapshots/000507904 1000000 "${STRIKE5[@]}" --set snapshot_samples=125000 --set ppo.lr=5e-6 \
   --set goal.face_block_weight=0
 stage strike_l1 location 4000000 --recipe strike --set ppo.policy_warmup_samples=500000 --set snapshot_samples=250000
+# strike_c5's 0.5M snapshot (the strike policy shipped before, with critics of its own) with the task
+# weight held at its start, 3, instead of adapting down to its floor of 0.5
+stage strike_c8 strike_c5/snapshots/000507904 1250000 "${STRIKE5[@]}" --set snapshot_samples=125000 --set ppo.lr=5e-6 \
+  --set reward.task_weight_gain=0
 # facing_c7's shipped snapshot paid for standing still (turning on the spot)
 stage facing_c9 facing_c7/snapshots/001007616 1500000 --recipe facing --set snapshot_samples=125000 \
   --set ppo.lr=5.0e-6 --set clip_weights.walk=1.5 --set clip_weights.run=2.0 --set goal.facing_still_weight=0.5
 
 if [ ${#ONLY[@]} -eq 0 ]; then
   # where each shipped policy comes from: its last stage, or the snapshot of a campaign stage
-  declare -A SHIPPED=([skill]=skill [location]=location [strike]=strike_c3/snapshots/000507904 [facing]=facing_c7/snapshots/001007616)
+  declare -A SHIPPED=([skill]=skill [location]=location [strike]=strike_c8/snapshots/000253952 [facing]=facing_c7/snapshots/001007616)
   # the side each acts through the character's mirror on (docs/control.md, "Acting through the mirror")
   declare -A MIRROR=([skill]=off [location]=left [strike]=off [facing]=off)
   for task in skill location strike facing; do

@@ -131,7 +131,7 @@ def test_a_full_run_exports_each_shipped_policy_from_where_it_came(padl, tmp_pat
     exports = [c.split() for c in calls if c.startswith("export ")]
     sources = {e[e.index("--out") + 1].rsplit("/", 1)[1]: e[1] for e in exports}
     assert sources == {"skill": f"{runs}/skill", "location": f"{runs}/location",
-                       "strike": f"{runs}/strike_c3/snapshots/000507904", "facing": f"{runs}/facing_c7/snapshots/001007616"}
+                       "strike": f"{runs}/strike_c8/snapshots/000253952", "facing": f"{runs}/facing_c7/snapshots/001007616"}
     assert all("--with-critics" in e for e in exports)
     mirrors = {e[e.index("--out") + 1].rsplit("/", 1)[1]: e[e.index("--mirror") + 1] for e in exports}
     assert mirrors == {"skill": "off", "location": "left", "strike": "off", "facing": "off"}

@@ -1,14 +1,14 @@
 train:
   task: strike
   num_envs: 256
-  samples: 1000000
+  samples: 1250000
   seed: 0
-  snapshot_samples: 250000
+  snapshot_samples: 125000
   checkpoint_s: 300.0
   clip_weights:
     '*': 0.05
     walk: 2.0
-    jog: 1.0
+    jog: 2.0
     run: 1.0
     kick: 0.6
     punch: 0.3
@@ -23,14 +23,14 @@ train:
     epochs: 4
     value_epochs: 0
     minibatches: 16
-    lr: 1.0e-05
+    lr: 5.0e-06
     clip: 0.2
     gamma: 0.99
     lam: 0.95
     value_coef: 1.0
     grad_clip: 1.0
     update_threads: 0
-    fused_adam: false
+    fused_adam: true
     policy_warmup_samples: 0
   discriminator:
     lr: 0.0001
@@ -40,11 +40,11 @@ train:
     gp_fraction: 0.25
   reward:
     task_weight_init: 3.0
-    task_weight_gain: 0.5
+    task_weight_gain: 0.0
     alive_bonus: 0.05
   tracking:
-    weight: 0.124
-    anneal_samples: 4000000
+    weight: 0.1
+    anneal_samples: 3500000
     scale: 0.5
     root_vel_weight: 0.7
     root_vel_scale: 2.0
@@ -78,11 +78,15 @@ train:
     location_near_m: 2.0
     direction_block_m: 5.0
     facing_point_prob: 0.0
+    facing_still_weight: 0.0
   sim:
     precision: auto
     naconmax: 0
     njmax: 0
+  mirror:
+    side: 'off'
+    above_deg: 30.0
 sources:
-  init: /work/runs/c45/strike_c2/snapshots/002007040
+  init: /work/runs/c48/strike_c5/snapshots/000507904
   dataset: null
   embedding: null
