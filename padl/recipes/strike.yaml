@@ -3,8 +3,9 @@
 # Init: the strike policy before it (scripts/train_shipped.sh, stage strike_rsi50).
 #   padl train --recipe strike --init RUNS/strike_rsi50 --out RUNS/strike
 # The shipped strike policy (padl/data/checkpoints/policies/strike) is this recipe trained on
-# through three campaign stages with the settings they name (scripts/train_shipped.sh,
-# strike_c1 to strike_c3; the 507,904-sample snapshot of strike_c3; docs/results.md).
+# through campaign stages with the settings they name (scripts/train_shipped.sh, strike_c1 to
+# strike_c3, strike_c5 and strike_c8, the last with the task weight held at 3,
+# `reward.task_weight_gain: 0`; the 253,952-sample snapshot of strike_c8; docs/results.md).
 # The update (256 environments, 16 minibatches, the discriminator in 1 of the 4 passes with the
 # penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it, fused Adam) is the faster
 # one of docs/scale.md, "The learning tax";
