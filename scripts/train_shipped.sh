@@ -43,7 +43,7 @@
 # 1.5M in 211 s; strike_c5 stopped at 2.44M (858 s), strike_c6 at 0.93M (470 s), strike_c7 at
 # 0.74M (184 s) and strike_l1 at 2.70M (1209 s), each once its snapshots had lost the walk;
 # facing_c9 1.5M in 405 s; strike_c8 1.25M in 261 s, whose 253,952-sample snapshot (37 s) is the
-# shipped strike policy.
+# shipped strike policy; strike_c9 0.75M in 135 s (its walk lost from the first snapshot on).
 set -euo pipefail
 RUNS=${1:-runs/shipped}
 shift $(( $# > 0 ? 1 : 0 ))
@@ -201,6 +201,9 @@ stage strike_l1 location 4000000 --recipe strike --set ppo.policy_warmup_samples
 # strike_c5's 0.5M snapshot (the strike policy shipped before, with critics of its own) with the task
 # weight held at its start, 3, instead of adapting down to its floor of 0.5
 stage strike_c8 strike_c5/snapshots/000507904 1250000 "${STRIKE5[@]}" --set snapshot_samples=125000 --set ppo.lr=5e-6 \
+  --set reward.task_weight_gain=0
+# on from strike_c8's shipped snapshot, the weight still held, at a lower learning rate
+stage strike_c9 strike_c8/snapshots/000253952 750000 "${STRIKE5[@]}" --set snapshot_samples=65536 --set ppo.lr=2e-6 \
   --set reward.task_weight_gain=0
 # facing_c7's shipped snapshot paid for standing still (turning on the spot)
 stage facing_c9 facing_c7/snapshots/001007616 1500000 --recipe facing --set snapshot_samples=125000 \
