@@ -43,7 +43,8 @@
 # 1.5M in 211 s; strike_c5 stopped at 2.44M (858 s), strike_c6 at 0.93M (470 s), strike_c7 at
 # 0.74M (184 s) and strike_l1 at 2.70M (1209 s), each once its snapshots had lost the walk;
 # facing_c9 1.5M in 405 s; strike_c8 1.25M in 261 s, whose 253,952-sample snapshot (37 s) is the
-# shipped strike policy; strike_c9 0.75M in 135 s (its walk lost from the first snapshot on).
+# shipped strike policy; strike_c9 0.75M in 135 s (its walk lost from the first snapshot on);
+# strike_c10 0.75M in 112 s.
 set -euo pipefail
 RUNS=${1:-runs/shipped}
 shift $(( $# > 0 ? 1 : 0 ))
@@ -205,6 +206,9 @@ stage strike_c8 strike_c5/snapshots/000507904 1250000 "${STRIKE5[@]}" --set snap
 # on from strike_c8's shipped snapshot, the weight still held, at a lower learning rate
 stage strike_c9 strike_c8/snapshots/000253952 750000 "${STRIKE5[@]}" --set snapshot_samples=65536 --set ppo.lr=2e-6 \
   --set reward.task_weight_gain=0
+# strike_c8 with the weight held at 1.5: its 131,072-sample snapshot passes the rule against strike_c8
+stage strike_c10 strike_c5/snapshots/000507904 750000 "${STRIKE5[@]}" --set snapshot_samples=125000 --set ppo.lr=5e-6 \
+  --set reward.task_weight_gain=0 --set reward.task_weight_init=1.5
 # facing_c7's shipped snapshot paid for standing still (turning on the spot)
 stage facing_c9 facing_c7/snapshots/001007616 1500000 --recipe facing --set snapshot_samples=125000 \
   --set ppo.lr=5.0e-6 --set clip_weights.walk=1.5 --set clip_weights.run=2.0 --set goal.facing_still_weight=0.5
