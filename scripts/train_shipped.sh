@@ -186,15 +186,16 @@ stage facing_c6 facing_c5 1000000 --recipe facing --set snapshot_samples=125000 
 stage facing_c7 facing_c6/snapshots/000630784 1500000 --recipe facing --set snapshot_samples=125000 \
   --set ppo.lr=5.0e-6 --set clip_weights.walk=1.5 --set clip_weights.run=2.0
 # the fifth round: facing_c7's shipped snapshot with half its episodes aimed at points 2-5 m away;
-# the shipped strike (strike_c3 at 0.5M) with critics of its own (held for 500k samples), then on from there
-# at lower learning rates, and without the facing bonus; a strike policy from the location policy
+# the shipped strike (strike_c3 at 0.5M) with critics of its own (held for 500k samples), then on
+# from there at lower learning rates, and without the facing bonus; a strike policy from the
+# location policy
 stage facing_c8 facing_c7/snapshots/001007616 1500000 --recipe facing --set snapshot_samples=125000 \
   --set ppo.lr=5.0e-6 --set clip_weights.walk=1.5 --set clip_weights.run=2.0 --set goal.facing_point_prob=0.5 \
   --set goal.min_distance=2 --set goal.max_distance=5
 STRIKE5=(--recipe strike --set clip_weights.walk=2.0 --set clip_weights.jog=2.0 --set tracking.weight=0.1
   --set tracking.anneal_samples=3500000)
-stage strike_c5 strike_c3/snapshots/000507904 3500000 "${STRIKE5[@]}" --set ppo.policy_warmup_samples=500000 --set snapshot_samples=250000 \
-  --set ppo.lr=1e-5 --set env.rsi_prob=0.3
+stage strike_c5 strike_c3/snapshots/000507904 3500000 "${STRIKE5[@]}" --set ppo.policy_warmup_samples=500000 \
+  --set snapshot_samples=250000 --set ppo.lr=1e-5 --set env.rsi_prob=0.3
 stage strike_c6 strike_c5/snapshots/000507904 1250000 "${STRIKE5[@]}" --set snapshot_samples=125000 --set ppo.lr=2e-6
 stage strike_c7 strike_c5/snapshots/000507904 1000000 "${STRIKE5[@]}" --set snapshot_samples=125000 --set ppo.lr=5e-6 \
   --set goal.face_block_weight=0

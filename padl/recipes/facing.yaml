@@ -4,8 +4,8 @@
 # Init: the facing policy before it (scripts/train_shipped.sh, stage facing_loc).
 #   padl train --recipe facing --init RUNS/facing_loc --out RUNS/facing
 # The update (256 environments, 16 minibatches, the discriminator in 1 of the 4 passes with the
-# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it, fused Adam) is the faster
-# one of docs/scale.md, "The learning tax";
+# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it, fused Adam)
+# is the faster one of docs/scale.md, "The learning tax";
 # the shipped policy was trained at 64 environments with every pass for the discriminator.
 task: facing
 samples: 1500000

@@ -4,8 +4,8 @@
 # Init: the skill policy that walks, jogs and runs (scripts/train_shipped.sh, stage skill_run).
 #   padl train --recipe location --init RUNS/skill_run --out RUNS/location
 # The update (256 environments, 16 minibatches, the discriminator in 1 of the 4 passes with the
-# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it, fused Adam) is the faster
-# one of docs/scale.md, "The learning tax";
+# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it, fused Adam)
+# is the faster one of docs/scale.md, "The learning tax";
 # the shipped policy was trained at 64 environments with every pass for the discriminator.
 task: location
 samples: 3500000

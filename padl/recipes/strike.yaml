@@ -7,8 +7,8 @@
 # strike_c3, strike_c5 and strike_c8, the last with the task weight held at 3,
 # `reward.task_weight_gain: 0`; the 253,952-sample snapshot of strike_c8; docs/results.md).
 # The update (256 environments, 16 minibatches, the discriminator in 1 of the 4 passes with the
-# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it, fused Adam) is the faster
-# one of docs/scale.md, "The learning tax";
+# penalty on a quarter of the real rows, the policy in bfloat16 where the CPU has it, fused Adam)
+# is the faster one of docs/scale.md, "The learning tax";
 # the shipped policy was trained at 64 environments with every pass for the discriminator.
 task: strike
 samples: 3000000
